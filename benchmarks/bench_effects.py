@@ -19,7 +19,6 @@ import platform
 import subprocess
 import sys
 import tempfile
-import time
 
 _STEP = r"""
 import json, sys, time

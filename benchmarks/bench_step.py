@@ -9,7 +9,7 @@ Measured in the same run:
 * the same step written as a user without this project would: ``scipy.spatial.cKDTree``
   ``query_pairs`` for the neighbour pairs, Poly6 thickness with each particle's own support
   radius, the Bonet-Lok corrected, well-balanced spiky gradient, the Newtonian lubrication
-  velocity, the adaptive ``dt``, an Euler move, removal outside the raster and the
+  velocity and the separation push, the adaptive ``dt``, an Euler move, removal outside the raster and the
   smoothing-length update, all vectorised with ``np.bincount`` over the pairs. It is checked
   against the solver on the same input (thickness, smoothing length, velocity, position and
   ``dt`` after one step, to 1e-8 relative) so that the two are the same computation.
@@ -172,12 +172,26 @@ class NumpySPH:
         lava = self.lava
         steep = 1.0 / (1.0 + tgx**2 + tgy**2) ** 2  # steep-bed factor (1 on flat ground)
         m = steep * lava.density * lava.gravity * h**2 / (3.0 * lava.viscosity)
+        # separation push: pairs closer than alpha sqrt((A_i + A_j) / 2) part by a quarter of
+        # the overlap each, capped at a quarter of the particle's own spacing
+        area = v / h
+        alpha = self.nm.min_separation
+        d2 = alpha * alpha * 0.5 * (area[i] + area[j])
+        close = r2 < d2
+        f = -0.25 * (np.sqrt(d2[close]) - r[close]) / r[close]
+        px = np.bincount(i[close], f * rx[close], n)
+        py = np.bincount(i[close], f * ry[close], n)
+        p = np.hypot(px, py)
+        cap = 0.25 * np.sqrt(area)
+        scale = np.where(p > cap, cap / np.where(p > 0.0, p, 1.0), 1.0)
+        self.push = (px * scale, py * scale)
         return -m * gx, -m * gy, m * h
 
     def choose_dt(self, ux, uy, diff, dt_cap):
         speed = np.hypot(ux, uy)
         moving = speed > 0.0
-        adv = (self.smoothing[moving] / speed[moving]).min() if moving.any() else math.inf
+        # the lubrication flow's kinematic wave travels at 3 |u| (KINEMATIC_WAVE_FACTOR)
+        adv = (self.smoothing[moving] / (3.0 * speed[moving])).min() if moving.any() else math.inf
         diffusing = diff > 0.0
         dif = (
             (self.smoothing[diffusing] ** 2 / diff[diffusing]).min()
@@ -219,8 +233,8 @@ class NumpySPH:
         ux, uy, diff = self.velocity()
         dt = self.choose_dt(ux, uy, diff, dt_cap)
         self.ux, self.uy = ux, uy
-        self.x = self.x + dt * ux
-        self.y = self.y + dt * uy
+        self.x = self.x + dt * ux + self.push[0]
+        self.y = self.y + dt * uy + self.push[1]
         self.remove_outside()
         self.prepare()
         return dt

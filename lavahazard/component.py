@@ -174,6 +174,8 @@ class LavaFlowSPH(Component):
         Correct SPH gradients for incomplete kernel support.
     viscosity_smoothing : float, optional
         Weight (0..1) of the neighbour average in the velocity smoothing.
+    min_separation : float, optional
+        Particles closer than this many local spacings (0..0.9) are pushed apart; 0: off.
     min_dt, max_dt : float, optional
         Smallest internal step before the run stops with an error, and largest internal
         step (s); no limits by default.
@@ -203,6 +205,7 @@ class LavaFlowSPH(Component):
     ``[numerics]`` and ``[output]`` tables, with the same meaning, defaults and allowed
     ranges (``lavahazard scenario reference`` lists them); :meth:`from_scenario` builds the
     component from a scenario file.
+
     Examples
     --------
     >>> import numpy as np
@@ -293,6 +296,7 @@ class LavaFlowSPH(Component):
         well_balanced=True,
         gradient_correction=True,
         viscosity_smoothing=0.0,
+        min_separation=0.5,
         min_dt=None,
         max_dt=None,
     ):
@@ -343,6 +347,7 @@ class LavaFlowSPH(Component):
             well_balanced=bool(well_balanced),
             gradient_correction=bool(gradient_correction),
             viscosity_smoothing=self._check("numerics", "viscosity_smoothing", viscosity_smoothing),
+            min_separation=self._check("numerics", "min_separation", min_separation),
             min_dt=None if min_dt is None else self._check("numerics", "min_dt", min_dt),
             max_dt=None if max_dt is None else self._check("numerics", "max_dt", max_dt),
         )
@@ -450,6 +455,7 @@ class LavaFlowSPH(Component):
             well_balanced=nm.well_balanced,
             gradient_correction=nm.gradient_correction,
             viscosity_smoothing=nm.viscosity_smoothing,
+            min_separation=nm.min_separation,
             min_dt=nm.min_dt,
             max_dt=nm.max_dt,
         )

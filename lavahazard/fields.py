@@ -12,7 +12,10 @@ __all__ = ["LANDLAB_FIELDS", "VARIABLES", "variable_attrs"]
 LANDLAB_FIELDS: dict[str, tuple[str, str]] = {
     "topographic__elevation": ("m", "Land surface elevation"),
     "lava__thickness": ("m", "Thickness of the lava column"),
-    "lava__arrival_time": ("s", "Time after onset at which lava first exceeded the threshold thickness"),
+    "lava__arrival_time": (
+        "s",
+        "Time after onset at which lava first exceeded the threshold thickness",
+    ),
     "lava__temperature": ("K", "Depth-averaged lava temperature"),
     "lava__deposit_thickness": ("m", "Thickness of solidified lava added to the terrain"),
 }
@@ -36,7 +39,10 @@ VARIABLES: dict[str, dict[str, str]] = {
     "deposit_thickness": {"long_name": "thickness of solidified lava", "units": "m"},
     "inundation_probability": {"long_name": "probability of inundation", "units": "1"},
     "arrival_probability": {"long_name": "probability of arrival within horizon", "units": "1"},
-    "arrival_time_quantile": {"long_name": "quantile of arrival time among members that arrived", "units": "s"},
+    "arrival_time_quantile": {
+        "long_name": "quantile of arrival time among members that arrived",
+        "units": "s",
+    },
     "mean_thickness": {"long_name": "ensemble mean of maximum lava thickness", "units": "m"},
     "max_thickness_quantile": {"long_name": "quantile of maximum lava thickness", "units": "m"},
     "vent_density": {"long_name": "density of sampled vent locations", "units": "m-2"},

@@ -19,8 +19,7 @@ import xarray as xr
 
 from .errors import OutputError
 
-__all__ = [
-    "atomic_output","COMPLEVEL", "check_output_path", "open_result", "write_netcdf"]
+__all__ = ["atomic_output", "COMPLEVEL", "check_output_path", "open_result", "write_netcdf"]
 
 #: zlib compression level of the data variables
 COMPLEVEL = 4

@@ -597,6 +597,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
             hi=1.0,
             doc="Weight of the neighbour average in the smoothed viscous mobility.",
         ),
+        "min_separation": Key(
+            "float",
+            default=0.5,
+            lo=0.0,
+            hi=0.9,
+            doc="Particles closer than this many local spacings are pushed apart (0: off).",
+        ),
         "min_dt": Key(
             "float",
             unit="s",
@@ -982,6 +989,9 @@ class NumericsSection:
         Whether kernel gradients are corrected for incomplete support.
     viscosity_smoothing : float
         Neighbour-average weight of the viscous mobility, in [0, 1].
+    min_separation : float
+        Closest approach of two particles before they are pushed apart, in local spacings,
+        in [0, 0.9]; 0 switches the push off.
     accuracy : str
         ``"fast"``, ``"balanced"`` or ``"accurate"``: the :data:`PRESETS` entry that filled
         in the keys the scenario did not set.
@@ -1004,6 +1014,7 @@ class NumericsSection:
     well_balanced: bool = True
     gradient_correction: bool = True
     viscosity_smoothing: float = 0.0
+    min_separation: float = 0.5
     accuracy: str = "balanced"
     min_dt: float | None = None
     max_dt: float | None = None

@@ -13,11 +13,12 @@ import math
 import signal
 import threading
 import time as _time
+import warnings
 
 import numpy as np
 
 from .effects import Effects
-from .errors import ScenarioError
+from .errors import LavaHazardWarning, ScenarioError
 from .maps import build_dataset
 from .recording import GridRecorder
 from .solver import LavaProperties, Numerics, SPHSolver
@@ -136,6 +137,7 @@ def build_solver(scenario, grid=None):
         well_balanced=nm.well_balanced,
         gradient_correction=nm.gradient_correction,
         viscosity_smoothing=nm.viscosity_smoothing,
+        min_separation=nm.min_separation,
         min_dt=nm.min_dt,
         max_dt=nm.max_dt,
         max_height_change=nm.max_height_change,
@@ -345,7 +347,13 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
         "stop_reason": stop_reason or "end of run",
         "volume_error": solver.volume_error(),
         "vent_backlog_m3": float(solver.emitter.backlog.sum()),
+        "max_reduced_reynolds": solver.reynolds["max"],
+        "inertial_volume_share": solver.inertial_share(),
     }
+    advisory = solver.reynolds_advisory()
+    if advisory is not None:
+        attrs["lubrication_advisory"] = advisory
+        warnings.warn(f"{scenario.run.name}: {advisory}", LavaHazardWarning, stacklevel=3)
     extra = c.extra
     if "implicit_steps" in extra:
         ratios = extra.get("dt_over_explicit_uncapped") or [0.0]

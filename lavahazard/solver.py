@@ -25,8 +25,10 @@ from .effects import Effects
 from .errors import SolverError
 from .sph.density import column_thickness
 from .sph.motion import (
+    KINEMATIC_WAVE_FACTOR,
     inertial_velocity,
     lubrication_velocity,
+    reduced_reynolds,
     smooth_velocity,
     step_limits,
     surface_gradient,
@@ -141,6 +143,9 @@ class Numerics:
         Implicit integrator: particles a vent may emit in one step.
     cell_margin : float
         Cells are ``(1 + cell_margin) max(l)`` wide; ``l`` may grow by that much a step.
+    min_separation : float
+        Particles closer than this many local spacings ``sqrt(V/h)`` are pushed apart
+        (:func:`lavahazard.sph.motion.separation_push`); 0 switches the push off.
     """
 
     particle_spacing: float = 2.0
@@ -162,6 +167,7 @@ class Numerics:
     solver_tolerance: float = 1e-8
     emit_per_step: int = 64
     cell_margin: float = 0.1
+    min_separation: float = 0.5
 
     @property
     def particle_volume(self) -> float:
@@ -189,6 +195,15 @@ class StepCounters:
     dt_last: float = 0.0
     extra: dict = field(default_factory=dict)
 
+
+#: Reduced Reynolds number above which a particle is outside the lubrication law's range, and
+#: the share of the lava (by volume, averaged over the run) beyond which the run is flagged
+#: (see :meth:`SPHSolver.reynolds_advisory`). A share, not the largest value: a released
+#: body's vertical walls exceed ``Re* = 1`` for a moment, as a dam break does (the
+#: constant-volume validation reaches 18 in its first second), and so do a few particles in a
+#: vent's emission noise; a watery or fast-fed flow exceeds it over much of its volume.
+REYNOLDS_ADVISORY = 1.0
+REYNOLDS_ADVISORY_SHARE = 0.05
 
 _BASE_FIELDS = ("x", "y", "volume", "thickness", "smoothing", "ux", "uy")
 
@@ -239,6 +254,7 @@ class SPHSolver:
         self.solidified_volume = 0.0
         self.deposit = np.zeros(terrain.elevation.shape) if fx.solidification else None
         self.at_rest = False
+        self.reynolds = {"max": 0.0, "now": 0.0, "share_time": 0.0}
         self.cells = None
         self._mu = np.array([lava.viscosity], dtype=np.float64)
         self._tau = np.array([lava.yield_strength if fx.bingham else 0.0], dtype=np.float64)
@@ -391,12 +407,15 @@ class SPHSolver:
         n = x.shape[0]
         tz, tgx, tgy = self._sample(x, y) if terrain is None else terrain
         gx, gy, mob = np.empty(n), np.empty(n), np.empty(n)
+        px, py = np.empty(n), np.empty(n)
         mu, tau = self._rheology_arrays()
         surface_gradient(
             x, y, self.volume, thickness, self.smoothing, tz, tgx, tgy, *self._cell_args(),
             nm.well_balanced, nm.gradient_correction, gx, gy,
             self.effects.rheology, lava.density, lava.gravity, mu, tau, mob,
+            nm.min_separation, px, py,
         )  # fmt: skip
+        self._push = (px, py)
         return gx, gy, mob
 
     def _lubrication(self, x, y, thickness):
@@ -424,7 +443,11 @@ class SPHSolver:
         if self.effects.inertia:
             ux = np.maximum(np.abs(ux), np.abs(self.ux))
             uy = np.maximum(np.abs(uy), np.abs(self.uy))
-        adv, dif, i_adv, i_dif = step_limits(self.smoothing, self.thickness, ux, uy, mob, wave)
+        adv, dif, i_adv, i_dif = step_limits(
+            self.smoothing, self.thickness, ux, uy, mob, wave, KINEMATIC_WAVE_FACTOR
+        )
+        if not self.effects.inertia:
+            self._track_reynolds(ux, uy, mob)
         dt_adv = nm.c_adv * adv
         dt_dif = nm.c_diff * dif
         dt = min(dt_adv, dt_dif)
@@ -450,6 +473,55 @@ class SPHSolver:
         else:
             c.n_advective_limited += 1
         return dt
+
+    def _track_reynolds(self, ux, uy, mob):
+        """Keep the largest reduced Reynolds number of the lubrication law, and where it was.
+
+        ``Re* = (h / l) Re = 3 |u| M / (g l)``: the distance a column travels while basal drag
+        brings it to its lubrication speed (``|u| M / g``, the drag time ``M / g =
+        h^2 / (3 nu)``), over the smoothing length ``l``, times 3. The lubrication law assumes
+        it small; at ``Re* > 1`` the inertia the ``inertia`` effect adds would change the flow
+        (:data:`REYNOLDS_ADVISORY`).
+        """
+        re, i, share = reduced_reynolds(
+            ux, uy, mob, self.smoothing, self.volume, self.lava.gravity, REYNOLDS_ADVISORY
+        )
+        r = self.reynolds
+        if i >= 0 and re > r["max"]:
+            r.update(
+                max=re, t=self.t, x=float(self.x[i]), y=float(self.y[i]),
+                thickness=float(self.thickness[i]), speed=float(math.hypot(ux[i], uy[i])),
+            )  # fmt: skip
+        r["now"] = share
+
+    def inertial_share(self) -> float:
+        """Share of the lava, by volume and averaged over the simulated time, with ``Re* > 1``.
+
+        ``Re*`` is the reduced Reynolds number of :meth:`_track_reynolds`; 0 with the
+        ``inertia`` effect (which does not need the lubrication law to hold) or the implicit
+        integrator (which does not track it).
+        """
+        return self.reynolds["share_time"] / self.t if self.t > 0.0 else 0.0
+
+    def reynolds_advisory(self) -> str | None:
+        """Why the lubrication law was out of its range in this run, or None.
+
+        Without the ``inertia`` effect, a run in which more than
+        :data:`REYNOLDS_ADVISORY_SHARE` of the lava (:meth:`inertial_share`) had a reduced
+        Reynolds number above :data:`REYNOLDS_ADVISORY` overestimates its speed there.
+        """
+        r = self.reynolds
+        share = self.inertial_share()
+        if self.effects.inertia or share <= REYNOLDS_ADVISORY_SHARE:
+            return None
+        return (
+            f"the lubrication (Stokes) law was used outside its range: {share:.1%} of the lava "
+            f"(by volume, averaged over the {self.t:.6g} s simulated) had a reduced Reynolds "
+            f"number 3|u|M/(g l) above {REYNOLDS_ADVISORY:g}, up to {r['max']:.3g} at "
+            f"t = {r['t']:.6g} s, ({r['x']:.1f}, {r['y']:.1f}) m (thickness "
+            f"{r['thickness']:.3g} m, speed {r['speed']:.3g} m/s): the flow is inertial there "
+            "and its speed overestimated; add 'inertia' to [physics] effects"
+        )
 
     def _implicit(self, dt_cap):
         """Choose ``dt`` by the accuracy controller and return the velocities of the solved surface.
@@ -650,19 +722,22 @@ class SPHSolver:
             self.at_rest = fx.bingham and not np.any(mob > 0.0)
             if fx.cooling:
                 self._heat(dt)
+            # the separation push of this step's gradient pass (zero when switched off)
+            px, py = self._push
             if fx.solidification:
-                ux, uy, mob = self._freeze(mob, (ux, uy, mob))
+                ux, uy, mob, px, py = self._freeze(mob, (ux, uy, mob, px, py))
             c = self.counters
             c.n_steps += 1
             c.particle_steps += self.n
             c.dt_min = min(c.dt_min, dt)
             c.dt_max = max(c.dt_max, dt)
             c.dt_last = dt
+            self.reynolds["share_time"] += self.reynolds["now"] * dt
             if self.n and nm.integrator == "heun" and not fx.inertia:
                 x0, y0, u0x, u0y = self.x, self.y, ux, uy
                 self.x = x0 + dt * u0x
                 self.y = y0 + dt * u0y
-                x0, y0, u0x, u0y = self._prepare_predicted((x0, y0, u0x, u0y))
+                x0, y0, u0x, u0y, px, py = self._prepare_predicted((x0, y0, u0x, u0y, px, py))
                 u1x, u1y, _, _, _ = self._lubrication(self.x, self.y, self.thickness)
                 self.ux = 0.5 * (u0x + u1x)
                 self.uy = 0.5 * (u0y + u1y)
@@ -672,6 +747,9 @@ class SPHSolver:
                 self.ux, self.uy = ux, uy
                 self.x = self.x + dt * ux
                 self.y = self.y + dt * uy
+            if nm.min_separation > 0.0 and self.n:
+                self.x = self.x + px
+                self.y = self.y + py
         else:
             self.counters.n_steps += 1
         new_x, new_y = self.emitter.emit(self.t, self.t + dt, self.x, self.y)

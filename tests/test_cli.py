@@ -173,7 +173,9 @@ def test_negative_viscosity_names_the_range(tmp_path):
 
 def test_unknown_effect_lists_the_known(tmp_path):
     result = invoke("scenario", "check", HUPPERT, "--set", 'physics.effects=["thermal"]')
-    assert_user_error(result, '[physics] effects[0] = "thermal": must be one of', "'viscous'", "'cooling'")
+    assert_user_error(
+        result, '[physics] effects[0] = "thermal": must be one of', "'viscous'", "'cooling'"
+    )
 
 
 def test_malformed_set(tmp_path):

@@ -11,6 +11,7 @@ import pytest
 
 import lavahazard as lh
 from lavahazard.compare import footprint_fit
+from lavahazard.errors import LavaHazardWarning
 from lavahazard.scenario import EFFECT_REQUIRES
 from lavahazard.simulation import post_eruption_terrain
 
@@ -183,8 +184,10 @@ def test_inertia_agrees_with_lubrication_when_viscous_and_parts_when_not():
     time rho h^2/(3 mu) is 0.3 ms. 10^2 Pa s: 150.1 vs 142.7 m, 5 % apart: the lava needs
     time to accelerate to its lubrication speed (drag time 33 ms, speeds of metres a second).
     """
-    viscous = _slab_centroid(1e4, ["viscous"])
+    viscous = _slab_centroid(1e4, ["viscous"])  # no lubrication advisory (warnings are errors)
     assert _slab_centroid(1e4, ["viscous", "inertia"]) == pytest.approx(viscous, rel=0.01)
-    fast = _slab_centroid(1e2, ["viscous"])
+    # where inertia matters the lubrication run says so (reduced Reynolds number above 1)
+    with pytest.warns(LavaHazardWarning, match="add 'inertia'"):
+        fast = _slab_centroid(1e2, ["viscous"])
     inertial = _slab_centroid(1e2, ["viscous", "inertia"])
     assert inertial < fast and (fast - inertial) / (fast - 40.0) > 0.03

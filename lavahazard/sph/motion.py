@@ -58,14 +58,54 @@ def correction_inverse(mxx, mxy, myx, myy):
     return 1.0, 0.0, 0.0, 1.0
 
 
+@nb.njit(inline="always", **JIT)
+def separation_push(i, j, rx, ry, r2, area_i, area_j, alpha):
+    """Push (m) on particle ``i`` from ``j`` when they are closer than ``alpha`` local spacings.
+
+    The local spacing of a pair is ``s_ij = sqrt((A_i + A_j) / 2)``, ``A = V/h`` a column's
+    area. A pair closer than ``alpha s_ij`` is pushed apart along the line joining them, each
+    particle by half the relaxed overlap, ``(alpha s_ij - r) / 4``: a pair meets the
+    minimum separation after a few steps. Coincident particles (``r = 0``) part along a
+    direction fixed by their indices (opposite for the two).
+
+    Parameters
+    ----------
+    i, j : int
+        The particles.
+    rx, ry, r2 : float
+        ``x_j - x_i``, ``y_j - y_i`` (m) and the squared distance (m2).
+    area_i, area_j : float
+        Column areas ``V/h`` (m2).
+    alpha : float
+        Minimum separation in local spacings.
+
+    Returns
+    -------
+    px, py : float
+    """
+    d2 = alpha * alpha * 0.5 * (area_i + area_j)
+    if r2 >= d2:  # the common case, decided without a square root
+        return 0.0, 0.0
+    d_min = math.sqrt(d2)
+    if r2 == 0.0:
+        k = min(i, j)
+        angle = 2.399963229728653 * k  # the golden angle: pairs part in varied directions
+        sign = 1.0 if i < j else -1.0
+        return sign * 0.25 * d_min * math.cos(angle), sign * 0.25 * d_min * math.sin(angle)
+    r = math.sqrt(r2)
+    f = -0.25 * (d_min - r) / r
+    return f * rx, f * ry
+
+
 @nb.njit(**JIT_PARALLEL)
 def surface_gradient(
     x, y, volume, thickness, smoothing, terrain_z, terrain_gx, terrain_gy,
     cell_start, x_min, y_min, cell_size, n_cx, n_cy,
     well_balanced, correct, out_gx, out_gy,
     rheology, density, gravity, viscosity, yield_strength, out_mobility,
+    separation, out_px, out_py,
 ):  # fmt: skip
-    """Free-surface gradient ``grad S`` (1) and the rheology's mobility at every particle.
+    """Free-surface gradient ``grad S`` (1), the rheology's mobility and the separation push.
 
     The gradient is the corrected SPH sum of the module docstring; the mobility ``M``
     (m s-1, ``u = -M grad S`` in the lubrication limit) comes from
@@ -93,6 +133,10 @@ def surface_gradient(
         Per particle, or one value for all (Pa s, Pa).
     out_mobility : ndarray of float, shape (n,)
         Written and returned.
+    separation : float
+        ``alpha`` of :func:`separation_push` (0: no push, ``out_px``/``out_py`` zero).
+    out_px, out_py : ndarray of float, shape (n,)
+        The separation push (m), written.
     """
     per_mu = 1 if viscosity.shape[0] > 1 else 0
     per_tau = 1 if yield_strength.shape[0] > 1 else 0
@@ -110,6 +154,9 @@ def surface_gradient(
         )
         gx = 0.0
         gy = 0.0
+        px = 0.0
+        py = 0.0
+        ai = volume[i] / thickness[i]
         mxx = 0.0
         mxy = 0.0
         myx = 0.0
@@ -124,14 +171,20 @@ def surface_gradient(
                     ry = y[j] - yi
                     r2 = rx * rx + ry * ry
                     lij = 0.5 * (li + smoothing[j])
-                    if r2 >= lij * lij or r2 == 0.0:
+                    if r2 >= lij * lij:
+                        continue
+                    a = volume[j] / thickness[j]
+                    if separation > 0.0:
+                        dpx, dpy = separation_push(i, j, rx, ry, r2, ai, a, separation)
+                        px += dpx
+                        py += dpy
+                    if r2 == 0.0:
                         continue
                     r = math.sqrt(r2)
                     # grad_i W(x_i - x_j) = W'(r) (x_i - x_j) / r = -W'(r) (x_j - x_i) / r
                     f = -spiky_dw(r, lij) / r
                     wx = f * rx
                     wy = f * ry
-                    a = volume[j] / thickness[j]
                     if well_balanced:
                         d = thickness[j] + terrain_z[j] - si - (hgx * rx + hgy * ry)
                     else:
@@ -149,6 +202,15 @@ def surface_gradient(
         gy += hgy
         out_gx[i] = gx
         out_gy[i] = gy
+        if separation > 0.0:
+            # at most a quarter of the local spacing a step (many contacts add up)
+            p = math.sqrt(px * px + py * py)
+            cap = 0.25 * math.sqrt(ai)
+            if p > cap:
+                px *= cap / p
+                py *= cap / p
+        out_px[i] = px
+        out_py[i] = py
         out_mobility[i] = mobility(
             thickness[i], math.sqrt(gx * gx + gy * gy), rheology, density, gravity,
             viscosity[i * per_mu], yield_strength[i * per_tau], hgx * hgx + hgy * hgy,
@@ -225,17 +287,30 @@ def smooth_velocity(
     return out_ux, out_uy
 
 
+#: Speed of the lubrication flow's kinematic wave over the particle speed: the flux
+#: ``q = u h`` of a Newtonian film goes as ``h^3`` (``u ~ h^2``), so a thickness change travels
+#: at ``dq/dh = 3 u``. Thin sheets on slopes (Peclet number ``tan(theta) l / h`` of tens) are
+#: kinematic-wave dominated: with the particle speed alone in the advective limit, a 2 cm
+#: sheet on 10 degrees grew to 1.67 h0 (``tests/stability/test_viscosity_and_thin_flows.py``);
+#: with the wave speed it stays at the 1.15 h0 of its stretching front.
+KINEMATIC_WAVE_FACTOR = 3.0
+
+
 @nb.njit(**JIT)
-def step_limits(smoothing, thickness, speed_x, speed_y, mobility_at_particle, wave_gravity):
-    """Smallest ``l/(|u| + c)`` and ``l^2/D`` over the particles (s), and where they occur.
+def step_limits(
+    smoothing, thickness, speed_x, speed_y, mobility_at_particle, wave_gravity, wave_factor=1.0
+):
+    """Smallest ``l/(k |u| + c)`` and ``l^2/D`` over the particles (s), and where they occur.
 
     ``D = M h`` is the lubrication diffusivity; ``c = sqrt(wave_gravity h)`` the gravity-wave
-    speed, with ``wave_gravity = 0`` when inertia is off (no waves in the Stokes limit).
+    speed, with ``wave_gravity = 0`` when inertia is off (no waves in the Stokes limit);
+    ``k = wave_factor`` the kinematic-wave speed over the particle speed
+    (:data:`KINEMATIC_WAVE_FACTOR` in the solver).
 
     Returns
     -------
     adv, diff : float
-        ``min_i l_i/(|u_i| + c_i)`` and ``min_i l_i^2/D_i`` (``inf`` when nothing moves).
+        ``min_i l_i/(k |u_i| + c_i)`` and ``min_i l_i^2/D_i`` (``inf`` when nothing moves).
     i_adv, i_diff : int
         The particles that set them.
     """
@@ -245,7 +320,7 @@ def step_limits(smoothing, thickness, speed_x, speed_y, mobility_at_particle, wa
     i_dif = -1
     for i in range(smoothing.shape[0]):
         h = thickness[i]
-        v = math.sqrt(speed_x[i] * speed_x[i] + speed_y[i] * speed_y[i]) + math.sqrt(
+        v = wave_factor * math.sqrt(speed_x[i] * speed_x[i] + speed_y[i] * speed_y[i]) + math.sqrt(
             wave_gravity * h
         )
         li = smoothing[i]
@@ -261,3 +336,35 @@ def step_limits(smoothing, thickness, speed_x, speed_y, mobility_at_particle, wa
                 dif = t
                 i_dif = i
     return adv, dif, i_adv, i_dif
+
+
+@nb.njit(**JIT)
+def reduced_reynolds(speed_x, speed_y, mobility_at_particle, smoothing, volume, gravity, threshold):
+    """The lubrication law's reduced Reynolds number ``Re* = 3 |u| M / (g l)`` over the particles.
+
+    ``Re* = (h / l) Re``: the distance ``|u| M / g`` a column travels while basal drag brings
+    it to its lubrication speed, over the smoothing length, times 3 (one pass, no temporaries).
+
+    Returns
+    -------
+    re_max : float
+        Largest ``Re*`` (0 when nothing moves).
+    i_max : int
+        The particle that has it (-1 when there are none).
+    share : float
+        Share of the volume whose ``Re*`` exceeds ``threshold`` (0 when there is no volume).
+    """
+    re_max = 0.0
+    i_max = -1
+    above = 0.0
+    total = 0.0
+    for i in range(smoothing.shape[0]):
+        u = math.sqrt(speed_x[i] * speed_x[i] + speed_y[i] * speed_y[i])
+        re = 3.0 * u * mobility_at_particle[i] / (gravity * smoothing[i])
+        if re > re_max or i_max < 0:
+            re_max = re
+            i_max = i
+        total += volume[i]
+        if re > threshold:
+            above += volume[i]
+    return re_max, i_max, (above / total if total > 0.0 else 0.0)

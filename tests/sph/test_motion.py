@@ -16,6 +16,8 @@ from hypothesis import strategies as st
 from lavahazard.sph.motion import (
     MIN_CORRECTION_EIGENVALUE,
     lubrication_velocity,
+    reduced_reynolds,
+    separation_push,
     smooth_velocity,
     step_limits,
     surface_gradient,
@@ -56,7 +58,7 @@ def gradient_and_mobility(
     gx, gy, mob = (np.empty(n) for _ in range(3))
     surface_gradient(
         x[o], y[o], volume[o], thickness[o], smoothing[o], tz[o], tgx[o], tgy[o], *cargs,
-        well_balanced, correct, gx, gy, 0, rho, g, mu, tau, mob,
+        well_balanced, correct, gx, gy, 0, rho, g, mu, tau, mob, 0.0, np.empty(n), np.empty(n),
     )  # fmt: skip
     return _unpermute(o, gx, gy, mob)
 
@@ -459,8 +461,8 @@ def test_smooth_velocity_agrees_with_numpy_reference(inputs, strength):
 # --- time-step limits ------------------------------------------------------------------
 
 
-def step_limits_ref(ell, h, ux, uy, mob, wave_g):
-    speed = np.hypot(ux, uy) + np.sqrt(wave_g * h)
+def step_limits_ref(ell, h, ux, uy, mob, wave_g, k=1.0):
+    speed = k * np.hypot(ux, uy) + np.sqrt(wave_g * h)
     d = mob * h
     with np.errstate(divide="ignore"):
         adv = np.where(speed > 0, ell / speed, np.inf)
@@ -472,9 +474,13 @@ def step_limits_ref(ell, h, ux, uy, mob, wave_g):
 
 @settings(max_examples=150, deadline=None)
 @given(
-    st.integers(1, 60), st.integers(0, 2**32 - 1), st.floats(0.0, 1.0), st.sampled_from([0.0, 9.81])
+    st.integers(1, 60),
+    st.integers(0, 2**32 - 1),
+    st.floats(0.0, 1.0),
+    st.sampled_from([0.0, 9.81]),
+    st.sampled_from([1.0, 3.0]),
 )
-def test_step_limits_agree_with_numpy_reference(n, seed, frac_still, wave_g):
+def test_step_limits_agree_with_numpy_reference(n, seed, frac_still, wave_g, k):
     rng = np.random.default_rng(seed)
     ell = rng.uniform(0.5, 5.0, n)
     h = rng.uniform(0.01, 10.0, n)
@@ -485,8 +491,8 @@ def test_step_limits_agree_with_numpy_reference(n, seed, frac_still, wave_g):
     ux[still] = 0.0
     uy[still] = 0.0
     mob[still] = 0.0
-    got = step_limits(ell, h, ux, uy, mob, wave_g)
-    r_adv, r_dif, ri_adv, ri_dif = step_limits_ref(ell, h, ux, uy, mob, wave_g)
+    got = step_limits(ell, h, ux, uy, mob, wave_g, k)
+    r_adv, r_dif, ri_adv, ri_dif = step_limits_ref(ell, h, ux, uy, mob, wave_g, k)
     assert got[0] == pytest.approx(r_adv, rel=1e-14)
     assert got[1] == pytest.approx(r_dif, rel=1e-14)
     assert got[2:] == (ri_adv, ri_dif)
@@ -509,3 +515,86 @@ def test_step_limits_hand_values():
     # with gravity waves c = sqrt(g h), g = 2: l/(|u| + c) = 2/(1 + 2) and 1/(0.25 + sqrt 2)
     adv, _, i_adv, _ = step_limits(ell, h, ux, uy, mob, 2.0)
     assert adv == pytest.approx(1.0 / (0.25 + math.sqrt(2.0)), rel=1e-14) and i_adv == 1
+    # the kinematic wave, k = 3: l/(3 |u|) = 2/3 and 4/3
+    adv, _, i_adv, _ = step_limits(ell, h, ux, uy, mob, 0.0, 3.0)
+    assert adv == pytest.approx(2.0 / 3.0, rel=1e-14) and i_adv == 0
+
+
+# --- the separation push ---------------------------------------------------------------------
+
+
+def lattice(n, s):
+    """An ``n x n`` square lattice of spacing ``s`` (m), flattened."""
+    g = s * np.arange(n, dtype=float)
+    xx, yy = np.meshgrid(g, g)
+    return xx.ravel(), yy.ravel()
+
+
+def push_by_code(x, y, volume, thickness, smoothing, alpha):
+    """The push ``surface_gradient`` returns, in the caller's order (flat terrain)."""
+    cl, cargs = _cells(x, y, smoothing)
+    o = cl.order
+    n = x.size
+    z = np.zeros(n)
+    gx, gy, mob, px, py = (np.empty(n) for _ in range(5))
+    surface_gradient(
+        x[o], y[o], volume[o], thickness[o], smoothing[o], z, z, z, *cargs, True, True, gx, gy,
+        0, RHO, G, np.array([MU]), np.zeros(1), mob, alpha, px, py,
+    )  # fmt: skip
+    return _unpermute(o, px, py)
+
+
+def test_separation_push_hand_values():
+    # areas 1 m2 each: s_ij = 1, alpha 0.5 -> d_min 0.5; a pair 0.2 m apart along x overlaps by
+    # 0.3 m and i moves a quarter of it away from j
+    px, py = separation_push(0, 1, 0.2, 0.0, 0.04, 1.0, 1.0, 0.5)
+    assert px == pytest.approx(-0.075, rel=1e-14) and py == 0.0
+    # areas 1 and 3: s_ij = sqrt(2); along y, 0.5 m apart: overlap 0.5 sqrt(2) - 0.5
+    px, py = separation_push(0, 1, 0.0, -0.5, 0.25, 1.0, 3.0, 0.5)
+    assert px == 0.0 and py == pytest.approx(0.25 * (0.5 * math.sqrt(2.0) - 0.5), rel=1e-14)
+    # at or beyond the minimum separation: nothing
+    assert separation_push(0, 1, 0.5, 0.0, 0.25, 1.0, 1.0, 0.5) == (0.0, 0.0)
+    assert separation_push(0, 1, 0.9, 0.0, 0.81, 1.0, 1.0, 0.5) == (0.0, 0.0)
+
+
+def test_coincident_particles_part_in_opposite_directions():
+    a = separation_push(3, 7, 0.0, 0.0, 0.0, 4.0, 4.0, 0.5)
+    b = separation_push(7, 3, 0.0, 0.0, 0.0, 4.0, 4.0, 0.5)
+    assert a[0] == -b[0] and a[1] == -b[1]
+    assert math.hypot(*a) == pytest.approx(0.25 * 0.5 * 2.0, rel=1e-14)  # a quarter of d_min
+
+
+def test_push_from_the_gradient_pass_is_equal_and_opposite_and_off_at_zero():
+    rng = np.random.default_rng(4)
+    x, y = lattice(9, 1.0)
+    x = x + rng.uniform(-0.05, 0.05, x.size)
+    y = y + rng.uniform(-0.05, 0.05, x.size)
+    x[0], y[0] = x[1] + 0.1, y[1]  # one close pair, 0.1 m apart
+    volume = np.ones(x.size)
+    thickness = np.ones(x.size)  # areas 1 m2: the lattice's own spacing
+    smoothing = np.full(x.size, 2.0)
+    px, py = push_by_code(x, y, volume, thickness, smoothing, 0.5)
+    pair = np.zeros(x.size, dtype=bool)
+    pair[:2] = True
+    # the pair moves apart, symmetrically, by a quarter of its 0.4 m overlap each
+    np.testing.assert_allclose([px[0], px[1]], [0.1, -0.1], rtol=1e-12)
+    np.testing.assert_allclose(py[:2], 0.0, atol=1e-15)
+    # every other particle is more than half a spacing from its neighbours: left alone
+    assert np.all(px[~pair] == 0.0) and np.all(py[~pair] == 0.0)
+    px0, py0 = push_by_code(x, y, volume, thickness, smoothing, 0.0)
+    assert np.all(px0 == 0.0) and np.all(py0 == 0.0)
+
+
+def test_reduced_reynolds_hand_values():
+    # Re* = 3 |u| M / (g l): (3 * 5 * 2 / (10 * 1), 3 * 0 ..., 3 * 1 * 1 / (10 * 2))
+    ux = np.array([3.0, 0.0, 1.0])
+    uy = np.array([4.0, 0.0, 0.0])
+    mob = np.array([2.0, 7.0, 1.0])
+    ell = np.array([1.0, 1.0, 2.0])
+    vol = np.array([1.0, 2.0, 5.0])
+    re, i, share = reduced_reynolds(ux, uy, mob, ell, vol, 10.0, 1.0)
+    assert re == pytest.approx(3.0, rel=1e-14) and i == 0
+    assert share == pytest.approx(1.0 / 8.0, rel=1e-14)  # only the first (1 m3 of 8) above 1
+    assert reduced_reynolds(ux, uy, mob, ell, vol, 10.0, 0.1)[2] == pytest.approx(6.0 / 8.0)
+    z = np.zeros(0)
+    assert reduced_reynolds(z, z, z, z, z, 10.0, 1.0) == (0.0, -1, 0.0)

@@ -107,14 +107,15 @@ LAKE_AT_REST_XFAIL = pytest.mark.xfail(
     strict=True,
     reason=(
         "lake not at rest with the variable smoothing length (the default): 2300 s after the vent "
-        "stopped, particles still move at up to 5.8e-3 m/s (4.6e-2 of the lake's levelling speed; "
-        "median 1.2e-3 m/s) and the surface ripples by 3.7 % of the lake's depth (at s = 1.5 m, "
-        "5800 s after: 9.9e-3 m/s = 8.0e-2 U, ripple 5.1 %); the residual neither decays (3-5e-3 "
-        "m/s after 30000 s; c_diff 0.02 or Heun change nothing) nor appears with "
-        "variable_smoothing = false (9e-5 m/s at s = 2.5 m, 9e-12 m/s at s = 1.5 m, surface flat "
-        "to 4e-3): re-adapting l_i = eta sqrt(V_i/h_i) after every step (lagged one step) changes "
-        "h_i and so S_i at every step, so the particles never find the S = const state that the "
-        "well-balanced gradient leaves at rest"
+        "stopped, particles still move at up to 4.4e-3 m/s (3.4e-2 of the lake's levelling speed; "
+        "median 6.5e-4 m/s) and the surface ripples by 2.9 % of the lake's depth (at s = 1.5 m, "
+        "5800 s after: 3.6e-2 U, ripple 3.1 %); the residual decays too slowly to matter (with l "
+        "frozen once the vent stops it falls to 1.4e-3 m/s in 2200 s; 3-5e-3 m/s after 30000 s "
+        "with l adapting; c_diff 0.02, Heun, or re-adapting l only on changes above 5 % change "
+        "nothing) and does not appear with variable_smoothing = false (3.8e-5 m/s at s = 2.5 m, "
+        "1e-13 m/s at s = 1.5 m, surface flat to 4e-3): with l_i = eta sqrt(V_i/h_i) varying from "
+        "the lake's middle to its shore, the particle arrangements that leave S = H + h flat are "
+        "reached only through slow rearrangements of the particles"
     ),
 )
 
@@ -124,16 +125,7 @@ LAKE_AT_REST_XFAIL = pytest.mark.xfail(
     ("variable_smoothing", "particle_spacing", "duration"),
     [
         pytest.param(True, 2.5, 2500.0, id="variable-l-ci", marks=LAKE_AT_REST_XFAIL),
-        pytest.param(
-            False, 2.5, 2500.0, id="fixed-l-ci",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="not robust to the particle layout: the same lake with the vent emitting one "
-                "particle per step (round-off fixed in VentEmitter) instead of alternately 0 and 2 "
-                "keeps a residual speed of 9.0e-3 U (bound 1e-3 U; 4.8e-4 U with the old cadence) "
-                "and a ripple of 6.8e-3 of the depth; the full-size case still comes to rest",
-            ),
-        ),  # fmt: skip
+        pytest.param(False, 2.5, 2500.0, id="fixed-l-ci"),
         pytest.param(
             True, 1.5, 6000.0, id="variable-l-full", marks=[pytest.mark.slow, LAKE_AT_REST_XFAIL]
         ),
@@ -159,10 +151,11 @@ def test_lake_at_rest(variable_smoothing, particle_spacing, duration, report):
     * held: no lava left the pit.
 
     Measured residual speed (CI size, 2300 s after the vent stopped), fixed smoothing length:
-    9.1e-5 m/s (4.8e-4 U; median 2.7e-5 m/s), surface flat to 4.3e-3 of the depth (7e-6 m/s at
-    ``s = 2 m`` after 4000 s; 9.3e-12 m/s at full size, ``s = 1.5 m``, 5800 s after); the
-    variable smoothing length (the default) keeps 5.8e-3 m/s (4.6e-2 U; median 1.2e-3 m/s) and a
-    3.7 % ripple (9.9e-3 m/s and 5.1 % at full size): the xfail.
+    3.8e-5 m/s (1.9e-4 U; median 3.1e-6 m/s), surface flat to 3.8e-3 of the depth (1e-13 m/s at
+    full size, ``s = 1.5 m``, 5800 s after; flat to 4.0e-3); the variable smoothing length (the
+    default) keeps 4.4e-3 m/s (3.4e-2 U; median 6.5e-4 m/s) and a 2.9 % ripple (3.6e-2 U and
+    3.1 % at full size): the xfail. (The CI case with a fixed length came to rest once the
+    separation push was added; before it, it kept 9.0e-3 U.)
     """
     sc = _lake(variable_smoothing, particle_spacing, duration)
     h_max, bound = _pit_bounds(terrain_grid(sc), 5.0, 15.0, 1.0e5, 4.0, math.hypot(80.0, 80.0))

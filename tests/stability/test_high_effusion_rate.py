@@ -14,6 +14,8 @@ from stability_invariants import (
     vent_thickness,
 )
 
+from lavahazard.errors import LavaHazardWarning
+
 RATE = 1000.0  # m3 s-1
 RADIUS = 5.0  # m
 MU = 1.0e4  # Pa s, the scenario default
@@ -48,7 +50,7 @@ def _vent(particle_spacing, duration, effects):
         pytest.param(("viscous", "inertia"), id="inertia"),
     ],
 )
-def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duration, report, request):
+def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duration, report):
     """1000 m3/s (a large fissure eruption's rate) through a 5 m radius vent on a 2 degree plane;
     particles of ``s^2 h_ref`` (``h_ref = (3 mu Q / rho g)^(1/4) = 5.9 m``) are emitted every few
     hundredths of a second into a disc that holds about three of them (CI).
@@ -57,34 +59,39 @@ def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duratio
     SPH vent noise, ``h_max = 11.6 m``; the speed at most :func:`physical_speed_bound`, here the
     inviscid one (a dam break of that column over the plane's 7 m relief), 33 m/s: the
     lubrication speed of the column, 110 m/s, is not reached at this Reynolds number (about
-    50). With inertia the lava must accelerate away from the vent, which builds a mound no
-    lubrication argument bounds (measured 17.7 m): the bound is the inviscid speed of the
-    thickest column so far (:class:`InviscidFromThickestColumn`), and no thickness bound is
-    checked. Measured (CI): 25 m/s without inertia (29 m/s at full size, by 19 s), 8.9 m/s with.
+    50). The lubrication law is out of its range here, and the run must say so: a
+    ``LavaHazardWarning`` and the dataset's ``lubrication_advisory`` (more than 5 % of the lava,
+    by volume and time, with a reduced Reynolds number above 1). With inertia the lava must
+    accelerate away from the vent, which builds a mound no lubrication argument bounds
+    (measured 17.9 m): the bound is the inviscid speed of the thickest column so far
+    (:class:`InviscidFromThickestColumn`), no thickness bound is checked, and no advisory is
+    given. Measured (CI): 19.7 m/s without inertia (29 m/s at full size, by 19 s), 8.7 m/s with.
 
     Case check: the vent's volume is all there: emitted = Q t to within one particle.
     """
-    if effects == ("viscous",) and particle_spacing == 5.0:
-        request.applymarker(
-            pytest.mark.xfail(
-                strict=True,
-                reason="the lubrication law has no inertial limit (see test_very_low_viscosity): at "
-                "5 m particles the vent's edge reaches 34.8 m/s against the 33.0 m/s inviscid bound "
-                "(25 m/s, under the bound, before the vent's emission cadence changed by round-off); "
-                "with the inertia effect the same scene stays at 8.9 m/s",
-            )
-        )
     sc = _vent(particle_spacing, duration, effects)
     grid = terrain_grid(sc)
     low, high = raster_relief(grid)
     slope = steepest_slope(grid)
     h_max = 1.5 * vent_thickness(RATE, MU, RADIUS, math.hypot(200.0, 200.0), slope)
     if "inertia" in effects:
-        bound, thickness_bound = InviscidFromThickestColumn(high - low), None
+        bound = InviscidFromThickestColumn(high - low)
+        ds, watch = run_case(sc, speed_bound=bound, why="(inviscid)")
+        assert "lubrication_advisory" not in ds.attrs
     else:
-        bound, thickness_bound = physical_speed_bound(h_max, MU, high - low), h_max
-    ds, watch = run_case(sc, speed_bound=bound, thickness_bound=thickness_bound, why="(inviscid)")
+        with pytest.warns(LavaHazardWarning, match="add 'inertia' to \\[physics\\] effects"):
+            ds, watch = run_case(
+                sc,
+                speed_bound=physical_speed_bound(h_max, MU, high - low),
+                thickness_bound=h_max,
+                why="(inviscid)",
+            )
+        assert ds.attrs["inertial_volume_share"] > 0.05
     s = watch.solver
-    report(f"{watch.summary()}; {s.n} particles, emitted {s.emitted_volume:.0f} m3")
+    report(
+        f"{watch.summary()}; {s.n} particles, emitted {s.emitted_volume:.0f} m3; reduced "
+        f"Reynolds number up to {ds.attrs['max_reduced_reynolds']:.3g}, above 1 for "
+        f"{ds.attrs['inertial_volume_share']:.1%} of the lava"
+    )
     v_p = s.numerics.particle_volume
     assert 0.0 <= RATE * duration - s.emitted_volume < v_p * (1 + 1e-9)

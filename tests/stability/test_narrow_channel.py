@@ -20,27 +20,13 @@ RATE, MU, RADIUS = 1.0, 1.0e4, 2.5  # m3 s-1, Pa s, m
 CENTRE_Y = 50.0  # m, the channel's node row
 VENT_X = 20.0  # m
 
-SINGLE_FILE = pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "particles squeezed into single file merge: the trough's 45 degree walls (5 m over one "
-        "cell) drive them onto the centre line, where the difference-form gradient sum A_j (h_j - "
-        "h_i) grad W exerts no repulsion between columns of equal thickness; the closest pair is "
-        "7e-2 m apart at t = 100 s, 1e-8 m at 200 s and exactly 0 from 350 s on (r = 0 pairs are "
-        "skipped, so merged particles never part; also at s = 1.25 m); as pairs close, h spikes to "
-        "5.4 m (the channel's lubrication flow is 1.4 m thick) and a particle runs back up the "
-        "channel at 49 m/s at t = 200.66 s, above the bound of 41.8 m/s (150.7 m/s in the steps "
-        "after)"
-    ),
-)
-
 
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize(
     ("particle_spacing", "duration"),
     [
-        pytest.param(2.5, 1200.0, id="ci", marks=SINGLE_FILE),
-        pytest.param(1.25, 1200.0, id="full", marks=[pytest.mark.slow, SINGLE_FILE]),
+        pytest.param(2.5, 1200.0, id="ci"),
+        pytest.param(1.25, 1200.0, id="full", marks=pytest.mark.slow),
     ],
 )
 def test_lava_stays_in_a_one_cell_channel(particle_spacing, duration, report):
@@ -56,8 +42,15 @@ def test_lava_stays_in_a_one_cell_channel(particle_spacing, duration, report):
     where the bilinear terrain lies below the banks) and 90 % of the volume over the channel's
     own node row (``|y - 50| <= dx / 2``); it advances along it (front 50 m past the vent or
     more; the channel's lubrication flow, ``(3 mu Q / (w rho g sin(theta)))^(1/3) = 1.4 m`` thick,
-    moves at about 0.15 m/s); and the particles stay distinct (closest pair above 1e-3 of the
-    particle spacing: merged particles never separate again).
+    moves at about 0.15 m/s); and the particles stay distinct (closest pair above a tenth of the
+    particle spacing).
+
+    The hard part: the trough's 45 degree walls (5 m over one cell) drive the particles onto
+    the centre line, into single file, where the difference-form gradient pushes equal columns
+    no further apart; before the separation push (``[numerics] min_separation``) pairs met at
+    ``r = 0`` by 350 s, the thickness spiked to 5.4 m and a particle ran back up the channel at
+    49 m/s. Measured (CI): 1.7 m/s, 2.6 m thick, closest pair 0.78 m (0.31 spacings), front at
+    208 m; full size 2.0 m/s, 2.8 m, 0.40 m (0.32 spacings).
     """
     sc = scene(
         duration=duration,
@@ -92,4 +85,4 @@ def test_lava_stays_in_a_one_cell_channel(particle_spacing, duration, report):
     assert off.max() < SPACING
     assert in_row >= 0.9
     assert s.x.max() > VENT_X + 50.0
-    assert watch.min_pair_distance > 1e-3 * particle_spacing
+    assert watch.min_pair_distance > 0.1 * particle_spacing

@@ -40,21 +40,9 @@ def _slope(theta_deg, spacing, shape, particle_spacing, duration):
     )
 
 
-PAIRS_MERGE = pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "at full size the SPH thickness spikes above the maximum principle's h <= h0 (plus 25 %): "
-        "2.56 m = 1.28 h0 at t = 560 s (45 degrees) and 2.55 m = 1.27 h0 at t = 353 s (60 "
-        "degrees), while the stretched sheet is only 0.3-0.5 h0 thick by then; particles pair up "
-        "(closest pair 4e-3 to 2e-2 m), and each near-coincident pair doubles its column's kernel "
-        "sum: the difference-form gradient sum A_j (h_j - h_i) grad W exerts no repulsion between "
-        "columns of equal thickness (the same defect as the thin flow and the one-cell channel)"
-    ),
-)
-
 SIZES = [
     pytest.param(5.0, [21, 41], 2.5, 300.0, id="ci"),
-    pytest.param(2.5, [41, 81], 1.25, 600.0, id="full", marks=[pytest.mark.slow, PAIRS_MERGE]),
+    pytest.param(2.5, [41, 81], 1.25, 600.0, id="full", marks=pytest.mark.slow),
 ]
 
 
@@ -68,13 +56,14 @@ def test_steep_slope_is_stable_and_bounded(
 
     Bound. Thickness: on a plane the lubrication equation keeps a maximum principle,
     ``h <= h0``; times 1.25 for the SPH thickness of a sheet that stretches (measured up to
-    1.18 h0 at 60 degrees). Speed: the along-slope lubrication speed of the thickest column,
+    1.12 h0 at 60 degrees). Speed: the along-slope lubrication speed of the thickest column,
     ``rho g h_max^2 sin(theta) / (3 mu)`` (module docstring; it takes the vertical thickness,
     which exceeds the normal one). A front may be steeper than the bed, up to vertical, which
     raises ``sin`` to at most 1 while the thickness normal to the bed stays ``h cos(theta)``:
     ``cos^2(theta) <= sin(theta)`` for ``theta >= 38.2`` degrees, so the same bound holds there.
-    Measured (CI): 1.17 m/s against 3.6 m/s at 45 degrees, 0.53 against 4.4 at 60; thickness up
-    to 1.13 and 1.18 h0.
+    Measured (CI): 1.11 m/s against 3.6 m/s at 45 degrees, 0.48 against 4.4 at 60; thickness up
+    to 1.09 and 1.12 h0 (full size: 1.07 and 1.10 h0; it reached 1.28 h0 before the separation
+    push kept particles from pairing up, ``docs/physics.md``).
 
     Case check: the lava goes downhill only (nothing uphill of the body's rear edge) and its
     front advances.

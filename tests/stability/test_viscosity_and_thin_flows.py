@@ -11,12 +11,15 @@ import math
 
 import pytest
 from stability_invariants import (
+    lubrication_speed,
     physical_speed_bound,
     raster_relief,
     run_case,
     scene,
     terrain_grid,
 )
+
+from lavahazard.errors import LavaHazardWarning
 
 SLOPE = 10.0  # degrees
 
@@ -54,49 +57,57 @@ def _bounds(sc, viscosity, h_max):
     return physical_speed_bound(h_max, viscosity, high - low)
 
 
-INERTIALESS = pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "without the inertia effect the lubrication (Stokes) velocity has no inertial limit: a "
-        "0.1 m sheet of 0.1 Pa s lava on a 10 degree slope moves at rho g h^2 sin cos^3 / (3 mu) "
-        "= 135 m/s, and the body's edge at 145 m/s in the first step (0.111 m thick), 5 times the "
-        "inviscid bound 2 sqrt(g h_max) + sqrt(2 g 35.3 m) = 28.5 m/s that no flow of any "
-        "viscosity exceeds; the Reynolds number rho u h / mu is 4e5: the solver runs a scene with "
-        "Re >> 1 inertialess (with the inertia effect the same scene stays below the bound)"
-    ),
-)
-
-
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize(
     "effects",
     [
-        pytest.param(("viscous",), id="lubrication", marks=INERTIALESS),
+        pytest.param(("viscous",), id="lubrication"),
         pytest.param(("viscous", "inertia"), id="inertia"),
     ],
 )
 def test_very_low_viscosity(effects, report):
     """0.1 Pa s (a thousand times more fluid than a hot basalt), a 0.1 m thick body, 30 s.
 
-    Bound: the inviscid one, ``2 sqrt(g h_max) + sqrt(2 g 35.3 m) = 28.5 m/s``; the lubrication
-    speed (1300 m/s) is far above it, since at this viscosity the flow is inertial (Reynolds number
-    ``rho u h / mu ~ 1e5``). With inertia no thickness bound is checked: a shallow-water flow may
-    thicken at a bore, and the maximum principle is the lubrication equation's.
-    Measured with inertia: 21 m/s at the bottom edge, 0.10 m thick; without it: the xfail.
+    With inertia (what this scene calls for). Bound: the inviscid one, ``2 sqrt(g h_max) +
+    sqrt(2 g 35.3 m) = 28.5 m/s``. No thickness bound is checked: a shallow-water flow may
+    thicken at a bore, and the maximum principle is the lubrication equation's. Measured: 21 m/s
+    at the bottom edge, 0.10 m thick.
+
+    Without inertia the lubrication (Stokes) law runs far outside its range (Reynolds number
+    ``rho u h / mu ~ 1e5``): its speed, ``rho g h^2 sin(theta) / (3 mu)``, has no inertial limit
+    (the body's edge moves at 145 m/s in the first step, five times the inviscid bound). The
+    run must then keep every other invariant, stay under the law's own bound (the lubrication
+    speed on a vertical surface, 1277 m/s), and say so: a ``LavaHazardWarning`` and the
+    dataset's ``lubrication_advisory`` name the reduced Reynolds number and the fix (the
+    ``inertia`` effect). Measured: reduced Reynolds number up to 2e5.
     """
     h0, mu = 0.1, 0.1
     sc = _body(mu, h0, 30.0, effects=effects)
     h_max = 1.25 * h0
     inertia = "inertia" in effects
-    ds, watch = run_case(
-        sc,
-        speed_bound=_bounds(sc, mu, h_max),
-        thickness_bound=None if inertia else h_max,
-        max_steps=20_000,
-        why="(physical_speed_bound)",
-    )
+    inviscid = _bounds(sc, mu, h_max)
+    if inertia:
+        ds, watch = run_case(
+            sc, speed_bound=inviscid, max_steps=20_000, why="(physical_speed_bound)"
+        )
+        assert "lubrication_advisory" not in ds.attrs
+    else:
+        with pytest.warns(LavaHazardWarning, match="add 'inertia' to \\[physics\\] effects"):
+            ds, watch = run_case(
+                sc,
+                speed_bound=lubrication_speed(h_max, 1.0, mu),
+                thickness_bound=h_max,
+                max_steps=20_000,
+                why="(the lubrication law's own bound)",
+            )
+        assert watch.max_speed > inviscid  # the law is out of its range: what the advisory says
+        assert ds.attrs["max_reduced_reynolds"] > 1e3
+        assert "reduced Reynolds number" in ds.attrs["lubrication_advisory"]
     s = watch.solver
-    report(f"{watch.summary()}; outflow {s.outflow_volume:.2f} m3")
+    report(
+        f"{watch.summary()}; outflow {s.outflow_volume:.2f} m3; reduced Reynolds number up to "
+        f"{ds.attrs['max_reduced_reynolds']:.3g}"
+    )
     assert s.x.max() > 100.0 or s.outflow_volume > 0.0  # a fluid lava runs down the plane
 
 
@@ -122,28 +133,13 @@ def test_very_high_viscosity(report):
     assert s.x.min() >= 20.0
 
 
-THIN_PILE_UP = pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "a 2 cm sheet on a 10 degree slope clumps, against the maximum principle h <= h0: "
-        "down-slope lines of particles close in on each other (0.78 m apart at step 4, t = 665 s, "
-        "when h first exceeds 1.25 h0; 0.05 m at t = 9600 s); a merged column's thickness rises, "
-        "its smoothing length l = eta sqrt(V/h) shrinks with it (4.4 m -> l_min = 1.25 m in 7 "
-        "steps), which raises h further: the SPH thickness reaches 23 h0 (0.46 m; 16 h0 at s = "
-        "1.25 m) and the clump's speed 9.4 m/s, 1700 times the sheet's lubrication speed (5.6e-3 "
-        "m/s); the thickness-gradient repulsion (~h/l) is too weak against the slope's drive when "
-        "tan(theta) l / h ~ 40 to keep particles apart"
-    ),
-)
-
-
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize(
     ("slope", "particle_spacing"),
     [
-        pytest.param(SLOPE, 2.5, id="slope-ci", marks=THIN_PILE_UP),
+        pytest.param(SLOPE, 2.5, id="slope-ci"),
         pytest.param(0.0, 2.5, id="flat-ci"),
-        pytest.param(SLOPE, 1.25, id="slope-full", marks=[pytest.mark.slow, THIN_PILE_UP]),
+        pytest.param(SLOPE, 1.25, id="slope-full", marks=pytest.mark.slow),
     ],
 )
 def test_very_thin_flow(slope, particle_spacing, report):
@@ -151,7 +147,13 @@ def test_very_thin_flow(slope, particle_spacing, report):
 
     Bound: ``h_max = 1.25 h0``; the lubrication speed on a vertical surface,
     ``rho g h_max^2 / (3 mu) = 0.051 m/s`` (the sheet itself moves at 5.6e-3 m/s on 10 degrees).
-    Measured on flat ground: 6e-5 m/s, 1.014 h0; on the slope: the xfail.
+    Measured on flat ground: 6e-5 m/s, 1.014 h0; on the slope 7.5e-3 m/s and 1.18 h0 (CI; 1.17 h0
+    at full size), at the front of the stretching box. The slope is the hard part: the sheet's
+    Peclet number ``tan(theta) l / h`` is about 40, so the flow is a kinematic wave (speed
+    ``3 u``), which the advective step limit follows (``KINEMATIC_WAVE_FACTOR``; with the particle
+    speed alone the sheet grew to 1.67 h0), and down-slope lines of particles close in, which
+    the separation push keeps apart (``[numerics] min_separation``; without it a merged pair's
+    shrinking smoothing length raised the thickness to 23 h0).
 
     Case check: the sheet neither thickens nor goes uphill, and on the slope it runs downhill.
     """
