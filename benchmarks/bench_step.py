@@ -17,8 +17,8 @@ Measured in the same run:
   is measured up to 1e5 only (``--numpy-max`` raises the cap);
 * the first-call cost: a fresh subprocess with an empty ``NUMBA_CACHE_DIR`` (compiles every
   kernel of a step) and a second subprocess on that cache (loads them);
-* the neighbour-cell size: cells of one support radius (``(1 + cell_margin) max l``, the
-  solver's choice, 3 x 3 stencil) against the seed paper's 4 support radii: candidate pairs
+* the neighbour-cell size: the solver's cells (``CELL_FRACTION`` of the largest support
+  radius), cells of one radius and the seed paper's 4 radii: candidate pairs
   visited per particle, the Poly6 thickness pass timed with each cell list, and the true
   neighbours the seed's "own cell only" search would miss.
 
@@ -216,7 +216,7 @@ class NumpySPH:
 
     def prepare(self):
         x, y, v, sm, n = self.x, self.y, self.volume, self.smoothing, self.n
-        cell_size = (1.0 + self.nm.cell_margin) * float(sm.max())
+        growth_cap = (1.0 + self.nm.cell_margin) * float(sm.max())  # l grows 10 % a step at most
         i, j, rx, ry = _directed_pairs(x, y, float(sm.max()))
         r2 = rx * rx + ry * ry
         li = sm[i]
@@ -227,7 +227,7 @@ class NumpySPH:
         self.thickness = h
         if self.nm.variable_smoothing:
             eta = self.nm.smoothing_factor
-            self.smoothing = np.clip(eta * np.sqrt(v / h), self.l_min, min(self.l_max, cell_size))
+            self.smoothing = np.clip(eta * np.sqrt(v / h), self.l_min, min(self.l_max, growth_cap))
 
     def step(self, dt_cap):
         ux, uy, diff = self.velocity()
@@ -420,22 +420,40 @@ def measure_compile():
 # --------------------------------------------------------------------------------------
 
 
-def _candidates_per_particle(x, y, cell_size):
-    """Particles in the 3 x 3 cells around each particle's cell (what a query visits), and cells."""
+def _candidates_per_particle(x, y, reach, cell_size):
+    """Particles in the cells a query of radius ``reach`` visits (``cells_within``), per particle."""
     from lavahazard.sph.neighbours import build_cell_list
 
     cl = build_cell_list(x, y, cell_size)
     counts = np.diff(cl.cell_start).reshape(cl.n_cy, cl.n_cx)
-    pad = np.pad(counts, 1)
-    box = sum(pad[dy : dy + cl.n_cy, dx : dx + cl.n_cx] for dy in range(3) for dx in range(3))
-    cx = np.clip(((x - cl.x_min) / cl.cell_size).astype(np.intp), 0, cl.n_cx - 1)
-    cy = np.clip(((y - cl.y_min) / cl.cell_size).astype(np.intp), 0, cl.n_cy - 1)
-    return cl, box[cy, cx], cy * cl.n_cx + cx
+    sat = np.zeros((cl.n_cy + 1, cl.n_cx + 1), dtype=np.int64)  # summed-area table
+    sat[1:, 1:] = counts.cumsum(0).cumsum(1)
+    inv = 1.0 / cl.cell_size
+
+    def lo_hi(p, p_min, n):
+        lo = np.clip(np.floor((p - reach - p_min) * inv).astype(np.int64), 0, n)
+        hi = np.clip(np.floor((p + reach - p_min) * inv).astype(np.int64) + 1, lo, n)
+        return lo, hi
+
+    gx_lo, gx_hi = lo_hi(x, cl.x_min, cl.n_cx)
+    gy_lo, gy_hi = lo_hi(y, cl.y_min, cl.n_cy)
+    box = sat[gy_hi, gx_hi] - sat[gy_lo, gx_hi] - sat[gy_hi, gx_lo] + sat[gy_lo, gx_lo]
+    cx = np.clip(((x - cl.x_min) * inv).astype(np.intp), 0, cl.n_cx - 1)
+    cy = np.clip(((y - cl.y_min) * inv).astype(np.intp), 0, cl.n_cy - 1)
+    return cl, box, cy * cl.n_cx + cx
+
+
+CELL_CHOICES = (
+    ("solver", "{:.1f} max l (solver)"),
+    ("one_radius", "{:.1f} max l (one radius)"),
+    ("seed_4_lmax", "{:.0f} max l (seed)"),
+)
 
 
 def measure_cell_size(solver, repeats, n_sample=20_000):
-    """Cells of 1.1 max l (the solver) vs 4 max l (the seed), on the solver's current state."""
+    """The Poly6 thickness pass with the solver's cells, cells of one radius, and the seed's 4 radii."""
     from lavahazard.sph.density import column_thickness
+    from lavahazard.sph.neighbours import CELL_FRACTION
 
     x, y, v, sm = solver.x, solver.y, solver.volume, solver.smoothing
     l_max = float(sm.max())
@@ -446,9 +464,9 @@ def measure_cell_size(solver, repeats, n_sample=20_000):
     neigh = tree.query_ball_point(np.column_stack([x[sample], y[sample]]), sm[sample])
     n_true = float(np.mean([len(nb) for nb in neigh]))
     rows = {}
-    for label, cell in (("solver_1.1_lmax", (1.0 + solver.numerics.cell_margin) * l_max),
-                        ("seed_4_lmax", 4.0 * l_max)):  # fmt: skip
-        cl, cand, cell_id = _candidates_per_particle(x, y, cell)
+    sizes = {"solver": CELL_FRACTION * l_max, "one_radius": 1.1 * l_max, "seed_4_lmax": 4.0 * l_max}
+    for label, cell in sizes.items():
+        cl, cand, cell_id = _candidates_per_particle(x, y, sm, cell)
         o = cl.order
         xo, yo, vo, so = x[o], y[o], v[o], sm[o]
         out = np.empty(x.size)
@@ -476,11 +494,13 @@ def measure_cell_size(solver, repeats, n_sample=20_000):
         }
     rows["n"] = int(x.size)
     rows["l_max_m"] = l_max
-    rows["ratio_candidates"] = (rows["seed_4_lmax"]["candidates_per_particle"]
-                                / rows["solver_1.1_lmax"]["candidates_per_particle"])  # fmt: skip
-    rows["ratio_time"] = (
-        rows["seed_4_lmax"]["thickness_pass_s"] / rows["solver_1.1_lmax"]["thickness_pass_s"]
-    )
+    for other in ("one_radius", "seed_4_lmax"):
+        rows[f"ratio_candidates_{other}"] = (
+            rows[other]["candidates_per_particle"] / rows["solver"]["candidates_per_particle"]
+        )
+        rows[f"ratio_time_{other}"] = (
+            rows[other]["thickness_pass_s"] / rows["solver"]["thickness_pass_s"]
+        )
     return rows
 
 
@@ -641,27 +661,26 @@ def markdown(res):
     ]
     cs = res["cell_size"]
     lines += [
-        f"Neighbour cells ({cs['n']:,} particles, max l = {cs['l_max_m']:.2f} m, 3 x 3 stencil):",
+        f"Neighbour cells ({cs['n']:,} particles, max l = {cs['l_max_m']:.2f} m; a query visits "
+        "the cells within its particle's l, each row of cells as one range):",
         "",
         "| cell size | candidates visited / particle | true neighbours / particle | useful | "
         "thickness pass ms | own-cell-only search misses |",
         "|---|---:|---:|---:|---:|---:|",
     ]
-    for label, name in (
-        ("solver_1.1_lmax", "1.1 max l (solver)"),
-        ("seed_4_lmax", "4 max l (seed)"),
-    ):
+    for label, name in CELL_CHOICES:
         r = cs[label]
         lines.append(
-            f"| {name} | {r['candidates_per_particle']:.1f} "
+            f"| {name.format(r['cell_over_lmax'])} | {r['candidates_per_particle']:.1f} "
             f"| {r['true_neighbours_per_particle']:.1f} "
             f"| {100 * r['useful_fraction']:.0f} % | {1e3 * r['thickness_pass_s']:.1f} "
             f"| {100 * r['own_cell_only_missed_fraction']:.0f} % |"
         )
     lines += [
         "",
-        f"Seed cells: {cs['ratio_candidates']:.1f}x the candidates, "
-        f"{cs['ratio_time']:.1f}x the time.",
+        f"Against the solver's cells: one-radius cells {cs['ratio_candidates_one_radius']:.1f}x "
+        f"the candidates and {cs['ratio_time_one_radius']:.1f}x the time, the seed's "
+        f"{cs['ratio_candidates_seed_4_lmax']:.1f}x and {cs['ratio_time_seed_4_lmax']:.1f}x.",
         "",
         "Same computation: largest relative difference after one step, solver vs NumPy: "
         + ", ".join(f"{c['max']:.1e} ({c['n']:,} particles)" for c in res["check"])

@@ -33,7 +33,7 @@ from .sph.motion import (
     step_limits,
     surface_gradient,
 )
-from .sph.neighbours import build_cell_list
+from .sph.neighbours import CELL_FRACTION, build_cell_list
 from .sph.terrain_sampling import outside_mask, sample_terrain, terrain_gradient
 from .terrain import TerrainArrays
 from .vents import VentEmitter
@@ -142,7 +142,7 @@ class Numerics:
     emit_per_step : int
         Implicit integrator: particles a vent may emit in one step.
     cell_margin : float
-        Cells are ``(1 + cell_margin) max(l)`` wide; ``l`` may grow by that much a step.
+        ``l`` may grow by this fraction of the largest ``l`` in one step.
     min_separation : float
         Particles closer than this many local spacings ``sqrt(V/h)`` are pushed apart
         (:func:`lavahazard.sph.motion.separation_push`); 0 switches the push off.
@@ -332,8 +332,10 @@ class SPHSolver:
 
     # -- the pieces of a step -----------------------------------------------------------
     def _build_cells(self, extra=()):
-        cell_size = (1.0 + self.numerics.cell_margin) * float(self.smoothing.max())
-        self.cells = build_cell_list(self.x, self.y, cell_size)
+        l_max = float(self.smoothing.max())
+        # l may grow by cell_margin a step (the cap of column_thickness below)
+        self._l_growth_cap = (1.0 + self.numerics.cell_margin) * l_max
+        self.cells = build_cell_list(self.x, self.y, CELL_FRACTION * l_max)
         return self._permute(self.cells.order, extra)
 
     def _cell_args(self):
@@ -363,7 +365,7 @@ class SPHSolver:
         column_thickness(
             self.x, self.y, self.volume, self.smoothing, *self._cell_args(), self.thickness,
             self.numerics.variable_smoothing, self.numerics.smoothing_factor, self.l_min,
-            min(self.l_max, self.cells.cell_size),
+            min(self.l_max, self._l_growth_cap),
         )  # fmt: skip
         return extra
 

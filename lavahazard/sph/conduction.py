@@ -18,6 +18,7 @@ import numpy as np
 
 from .._jit import JIT_PARALLEL
 from .kernels import spiky_dw
+from .neighbours import cells_within
 
 
 @nb.njit(**JIT_PARALLEL)
@@ -37,31 +38,32 @@ def _laplacian(
     out,
     out_rate,
 ):
-    inv = 1.0 / cell_size
+    l_max = smoothing.max() if smoothing.shape[0] else 0.0
     for i in nb.prange(x.shape[0]):
         xi = x[i]
         yi = y[i]
         li = smoothing[i]
-        cx = min(max(int((xi - x_min) * inv), 0), n_cx - 1)
-        cy = min(max(int((yi - y_min) * inv), 0), n_cy - 1)
+        # pairs use the mean support radius, at most (l_i + max l) / 2
+        gx_lo, gx_hi, gy_lo, gy_hi = cells_within(
+            xi, yi, 0.5 * (li + l_max), x_min, y_min, cell_size, n_cx, n_cy
+        )
         s = 0.0
         w = 0.0
-        for cgy in range(max(cy - 1, 0), min(cy + 2, n_cy)):
-            for cgx in range(max(cx - 1, 0), min(cx + 2, n_cx)):
-                c = cgy * n_cx + cgx
-                for j in range(cell_start[c], cell_start[c + 1]):
-                    if j == i:
-                        continue
-                    rx = x[j] - xi
-                    ry = y[j] - yi
-                    r2 = rx * rx + ry * ry
-                    lij = 0.5 * (li + smoothing[j])
-                    if r2 >= lij * lij or r2 == 0.0:
-                        continue
-                    r = math.sqrt(r2)
-                    f = -spiky_dw(r, lij) / r * volume[j] / thickness[j]
-                    s += f * (temperature[j] - temperature[i])
-                    w += f
+        for cgy in range(gy_lo, gy_hi):
+            row = cgy * n_cx  # a row's cells are contiguous: one range
+            for j in range(cell_start[row + gx_lo], cell_start[row + gx_hi]):
+                if j == i:
+                    continue
+                rx = x[j] - xi
+                ry = y[j] - yi
+                r2 = rx * rx + ry * ry
+                lij = 0.5 * (li + smoothing[j])
+                if r2 >= lij * lij or r2 == 0.0:
+                    continue
+                r = math.sqrt(r2)
+                f = -spiky_dw(r, lij) / r * volume[j] / thickness[j]
+                s += f * (temperature[j] - temperature[i])
+                w += f
         out[i] = 2.0 * s
         out_rate[i] = 2.0 * w
     return out

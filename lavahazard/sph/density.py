@@ -44,7 +44,7 @@ def column_thickness(
     volume : ndarray of float, shape (n,)
         Particle volumes (m3).
     smoothing : ndarray of float, shape (n,)
-        Support radius ``l_i`` (m); at most ``cell_size``.
+        Support radius ``l_i`` (m).
     cell_start, x_min, y_min, cell_size, n_cx, n_cy
         The cell list (see :mod:`lavahazard.sph.neighbours`).
     out : ndarray of float, shape (n,)
@@ -61,12 +61,11 @@ def column_thickness(
         gx_lo, gx_hi, gy_lo, gy_hi = cells_within(xi, yi, li, x_min, y_min, cell_size, n_cx, n_cy)
         s = 0.0
         for gy in range(gy_lo, gy_hi):
-            for gx in range(gx_lo, gx_hi):
-                c = gy * n_cx + gx
-                for j in range(cell_start[c], cell_start[c + 1]):
-                    dx = xi - x[j]
-                    dy = yi - y[j]
-                    s += volume[j] * poly6(dx * dx + dy * dy, li)
+            row = gy * n_cx  # the cells of a row are contiguous: one range of particles
+            for j in range(cell_start[row + gx_lo], cell_start[row + gx_hi]):
+                dx = xi - x[j]
+                dy = yi - y[j]
+                s += volume[j] * poly6(dx * dx + dy * dy, li)
         out[i] = s
         if adapt:
             smoothing[i] = _smoothing_length(volume[i], s, eta, l_min, l_max)

@@ -32,6 +32,7 @@ import numpy as np
 from .._jit import JIT
 from .kernels import poly6_dw, spiky_dw
 from .motion import correction_inverse
+from .neighbours import cells_within
 
 
 @nb.njit(**JIT)
@@ -50,7 +51,7 @@ def _lagrangian_rows(
     when the particles move with velocities ``u`` (``l`` held fixed).
     """
     n = x.shape[0]
-    inv = 1.0 / cell_size
+    l_max = smoothing.max() if n else 0.0
     g_rows = []
     g_cols = []
     g_vals = []
@@ -64,32 +65,34 @@ def _lagrangian_rows(
         li = smoothing[i]
         hgx = terrain_gx[i]
         hgy = terrain_gy[i]
-        cx = min(max(int((xi - x_min) * inv), 0), n_cx - 1)
-        cy = min(max(int((yi - y_min) * inv), 0), n_cy - 1)
+        # the gradient's pairs use the mean support radius (at most (l_i + max l) / 2), the
+        # continuity's l_i: the first reaches further
+        gx_lo, gx_hi, gy_lo, gy_hi = cells_within(
+            xi, yi, 0.5 * (li + l_max), x_min, y_min, cell_size, n_cx, n_cy
+        )
         mxx = 0.0
         mxy = 0.0
         myx = 0.0
         myy = 0.0
         # first pass: correction matrix
-        for cgy in range(max(cy - 1, 0), min(cy + 2, n_cy)):
-            for cgx in range(max(cx - 1, 0), min(cx + 2, n_cx)):
-                c = cgy * n_cx + cgx
-                for j in range(cell_start[c], cell_start[c + 1]):
-                    if j == i:
-                        continue
-                    rx = x[j] - xi
-                    ry = y[j] - yi
-                    r2 = rx * rx + ry * ry
-                    lij = 0.5 * (li + smoothing[j])
-                    if r2 >= lij * lij or r2 == 0.0:
-                        continue
-                    r = math.sqrt(r2)
-                    f = -spiky_dw(r, lij) / r
-                    a = volume[j] / thickness[j]
-                    mxx += a * f * rx * rx
-                    mxy += a * f * rx * ry
-                    myx += a * f * ry * rx
-                    myy += a * f * ry * ry
+        for cgy in range(gy_lo, gy_hi):
+            row = cgy * n_cx  # a row's cells are contiguous: one range
+            for j in range(cell_start[row + gx_lo], cell_start[row + gx_hi]):
+                if j == i:
+                    continue
+                rx = x[j] - xi
+                ry = y[j] - yi
+                r2 = rx * rx + ry * ry
+                lij = 0.5 * (li + smoothing[j])
+                if r2 >= lij * lij or r2 == 0.0:
+                    continue
+                r = math.sqrt(r2)
+                f = -spiky_dw(r, lij) / r
+                a = volume[j] / thickness[j]
+                mxx += a * f * rx * rx
+                mxy += a * f * rx * ry
+                myx += a * f * ry * rx
+                myy += a * f * ry * ry
         lxx, lxy, lyx, lyy = 1.0, 0.0, 0.0, 1.0
         if correct:
             lxx, lxy, lyx, lyy = correction_inverse(mxx, mxy, myx, myy)
@@ -97,54 +100,53 @@ def _lagrangian_rows(
         dgy = 0.0
         sx = 0.0
         sy = 0.0
-        for cgy in range(max(cy - 1, 0), min(cy + 2, n_cy)):
-            for cgx in range(max(cx - 1, 0), min(cx + 2, n_cx)):
-                c = cgy * n_cx + cgx
-                for j in range(cell_start[c], cell_start[c + 1]):
-                    if j == i:
-                        continue
-                    rx = x[j] - xi
-                    ry = y[j] - yi
-                    r2 = rx * rx + ry * ry
-                    r = math.sqrt(r2) if r2 > 0.0 else 0.0
-                    # continuity (Poly6, l_i): grad_i W = W'(r) (x_i - x_j)/r
-                    if r2 > 0.0 and r2 < li * li:
-                        dw = poly6_dw(r, li)
-                        wx = -dw * rx / r
-                        wy = -dw * ry / r
-                        c_rows.append(i)
-                        c_cols.append(2 * i)
-                        c_vals.append(volume[j] * wx)
-                        c_rows.append(i)
-                        c_cols.append(2 * i + 1)
-                        c_vals.append(volume[j] * wy)
-                        c_rows.append(i)
-                        c_cols.append(2 * j)
-                        c_vals.append(-volume[j] * wx)
-                        c_rows.append(i)
-                        c_cols.append(2 * j + 1)
-                        c_vals.append(-volume[j] * wy)
-                    lij = 0.5 * (li + smoothing[j])
-                    if r2 >= lij * lij or r2 == 0.0:
-                        continue
-                    f = -spiky_dw(r, lij) / r
-                    a = volume[j] / thickness[j]
-                    wx = lxx * f * rx + lxy * f * ry
-                    wy = lyx * f * rx + lyy * f * ry
-                    g_rows.append(2 * i)
-                    g_cols.append(j)
-                    g_vals.append(a * wx)
-                    g_rows.append(2 * i + 1)
-                    g_cols.append(j)
-                    g_vals.append(a * wy)
-                    sx += a * wx
-                    sy += a * wy
-                    if well_balanced:
-                        d = terrain_z[j] - terrain_z[i] - (hgx * rx + hgy * ry)
-                    else:
-                        d = 0.0
-                    dgx += a * wx * d
-                    dgy += a * wy * d
+        for cgy in range(gy_lo, gy_hi):
+            row = cgy * n_cx  # a row's cells are contiguous: one range
+            for j in range(cell_start[row + gx_lo], cell_start[row + gx_hi]):
+                if j == i:
+                    continue
+                rx = x[j] - xi
+                ry = y[j] - yi
+                r2 = rx * rx + ry * ry
+                r = math.sqrt(r2) if r2 > 0.0 else 0.0
+                # continuity (Poly6, l_i): grad_i W = W'(r) (x_i - x_j)/r
+                if r2 > 0.0 and r2 < li * li:
+                    dw = poly6_dw(r, li)
+                    wx = -dw * rx / r
+                    wy = -dw * ry / r
+                    c_rows.append(i)
+                    c_cols.append(2 * i)
+                    c_vals.append(volume[j] * wx)
+                    c_rows.append(i)
+                    c_cols.append(2 * i + 1)
+                    c_vals.append(volume[j] * wy)
+                    c_rows.append(i)
+                    c_cols.append(2 * j)
+                    c_vals.append(-volume[j] * wx)
+                    c_rows.append(i)
+                    c_cols.append(2 * j + 1)
+                    c_vals.append(-volume[j] * wy)
+                lij = 0.5 * (li + smoothing[j])
+                if r2 >= lij * lij or r2 == 0.0:
+                    continue
+                f = -spiky_dw(r, lij) / r
+                a = volume[j] / thickness[j]
+                wx = lxx * f * rx + lxy * f * ry
+                wy = lyx * f * rx + lyy * f * ry
+                g_rows.append(2 * i)
+                g_cols.append(j)
+                g_vals.append(a * wx)
+                g_rows.append(2 * i + 1)
+                g_cols.append(j)
+                g_vals.append(a * wy)
+                sx += a * wx
+                sy += a * wy
+                if well_balanced:
+                    d = terrain_z[j] - terrain_z[i] - (hgx * rx + hgy * ry)
+                else:
+                    d = 0.0
+                dgx += a * wx * d
+                dgy += a * wy * d
         g_rows.append(2 * i)
         g_cols.append(i)
         g_vals.append(-sx)

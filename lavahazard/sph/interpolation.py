@@ -9,6 +9,7 @@ import numpy as np
 
 from .._jit import JIT_PARALLEL
 from .kernels import poly6
+from .neighbours import cells_within
 
 
 def thickness_at_nodes(
@@ -19,7 +20,7 @@ def thickness_at_nodes(
 
     Nodes outside that window are left untouched (the caller zeroes them); the window
     must cover every node within ``max(l)`` of a particle. The cell list must have
-    ``cell_size >= max(smoothing)``; particles are in cell order.
+    Particles are in cell order.
     """
     return weighted_at_nodes(
         x, y, volume, smoothing, _ONE, cell_start, x_min, y_min, cell_size, n_cx, n_cy,
@@ -42,7 +43,7 @@ def weighted_at_nodes(
     temperature) at the nodes.
     """
     per = 1 if values.shape[0] > 1 else 0
-    inv = 1.0 / cell_size
+    l_max = smoothing.max() if smoothing.shape[0] else 0.0
     n_win = (row_hi - row_lo) * (col_hi - col_lo)
     n_c = col_hi - col_lo
     for k in nb.prange(n_win):
@@ -50,17 +51,16 @@ def weighted_at_nodes(
         c = col_lo + k % n_c
         px = x0 + c * dx
         py = y0 + r * dx
-        cx = int((px - x_min) * inv)
-        cy = int((py - y_min) * inv)
+        # every particle whose own support reaches the node: within max l
+        gx_lo, gx_hi, gy_lo, gy_hi = cells_within(
+            px, py, l_max, x_min, y_min, cell_size, n_cx, n_cy
+        )
         s = 0.0
-        for gy in range(max(cy - 1, 0), min(cy + 2, n_cy)):
-            for gx in range(max(cx - 1, 0), min(cx + 2, n_cx)):
-                if gx < 0 or gy < 0:
-                    continue
-                cc = gy * n_cx + gx
-                for j in range(cell_start[cc], cell_start[cc + 1]):
-                    ddx = px - x[j]
-                    ddy = py - y[j]
-                    s += volume[j] * values[j * per] * poly6(ddx * ddx + ddy * ddy, smoothing[j])
+        for gy in range(gy_lo, gy_hi):
+            row = gy * n_cx  # a row's cells are contiguous: one range
+            for j in range(cell_start[row + gx_lo], cell_start[row + gx_hi]):
+                ddx = px - x[j]
+                ddy = py - y[j]
+                s += volume[j] * values[j * per] * poly6(ddx * ddx + ddy * ddy, smoothing[j])
         out[r, c] = s
     return out

@@ -162,39 +162,38 @@ def surface_gradient(
         myx = 0.0
         myy = 0.0
         for cgy in range(gy_lo, gy_hi):
-            for cgx in range(gx_lo, gx_hi):
-                c = cgy * n_cx + cgx
-                for j in range(cell_start[c], cell_start[c + 1]):
-                    if j == i:
-                        continue
-                    rx = x[j] - xi
-                    ry = y[j] - yi
-                    r2 = rx * rx + ry * ry
-                    lij = 0.5 * (li + smoothing[j])
-                    if r2 >= lij * lij:
-                        continue
-                    a = volume[j] / thickness[j]
-                    if separation > 0.0:
-                        dpx, dpy = separation_push(i, j, rx, ry, r2, ai, a, separation)
-                        px += dpx
-                        py += dpy
-                    if r2 == 0.0:
-                        continue
-                    r = math.sqrt(r2)
-                    # grad_i W(x_i - x_j) = W'(r) (x_i - x_j) / r = -W'(r) (x_j - x_i) / r
-                    f = -spiky_dw(r, lij) / r
-                    wx = f * rx
-                    wy = f * ry
-                    if well_balanced:
-                        d = thickness[j] + terrain_z[j] - si - (hgx * rx + hgy * ry)
-                    else:
-                        d = thickness[j] - thickness[i]
-                    gx += a * d * wx
-                    gy += a * d * wy
-                    mxx += a * wx * rx
-                    mxy += a * wx * ry
-                    myx += a * wy * rx
-                    myy += a * wy * ry
+            row = cgy * n_cx  # a row's cells are contiguous: one range
+            for j in range(cell_start[row + gx_lo], cell_start[row + gx_hi]):
+                if j == i:
+                    continue
+                rx = x[j] - xi
+                ry = y[j] - yi
+                r2 = rx * rx + ry * ry
+                lij = 0.5 * (li + smoothing[j])
+                if r2 >= lij * lij:
+                    continue
+                a = volume[j] / thickness[j]
+                if separation > 0.0:
+                    dpx, dpy = separation_push(i, j, rx, ry, r2, ai, a, separation)
+                    px += dpx
+                    py += dpy
+                if r2 == 0.0:
+                    continue
+                r = math.sqrt(r2)
+                # grad_i W(x_i - x_j) = W'(r) (x_i - x_j) / r = -W'(r) (x_j - x_i) / r
+                f = -spiky_dw(r, lij) / r
+                wx = f * rx
+                wy = f * ry
+                if well_balanced:
+                    d = thickness[j] + terrain_z[j] - si - (hgx * rx + hgy * ry)
+                else:
+                    d = thickness[j] - thickness[i]
+                gx += a * d * wx
+                gy += a * d * wy
+                mxx += a * wx * rx
+                mxy += a * wx * ry
+                myx += a * wy * rx
+                myy += a * wy * ry
         if correct:
             lxx, lxy, lyx, lyy = correction_inverse(mxx, mxy, myx, myy)
             gx, gy = lxx * gx + lxy * gy, lyx * gx + lyy * gy
@@ -260,28 +259,28 @@ def smooth_velocity(
     seed eq. 11, self included; ``strength`` (``eps``, dimensionless, 0..1) is a numerics
     parameter.
     """
-    inv = 1.0 / cell_size
+    l_max = smoothing.max() if smoothing.shape[0] else 0.0
     for i in nb.prange(x.shape[0]):
         xi = x[i]
         yi = y[i]
         li = smoothing[i]
-        cx = min(max(int((xi - x_min) * inv), 0), n_cx - 1)
-        cy = min(max(int((yi - y_min) * inv), 0), n_cy - 1)
+        gx_lo, gx_hi, gy_lo, gy_hi = cells_within(
+            xi, yi, 0.5 * (li + l_max), x_min, y_min, cell_size, n_cx, n_cy
+        )
         sw = 0.0
         sx = 0.0
         sy = 0.0
-        for cgy in range(max(cy - 1, 0), min(cy + 2, n_cy)):
-            for cgx in range(max(cx - 1, 0), min(cx + 2, n_cx)):
-                c = cgy * n_cx + cgx
-                for j in range(cell_start[c], cell_start[c + 1]):
-                    rx = x[j] - xi
-                    ry = y[j] - yi
-                    lij = 0.5 * (li + smoothing[j])
-                    r = math.sqrt(rx * rx + ry * ry)
-                    w = volume[j] / thickness[j] * viscosity_laplacian(r, lij)
-                    sw += w
-                    sx += w * ux[j]
-                    sy += w * uy[j]
+        for cgy in range(gy_lo, gy_hi):
+            row = cgy * n_cx  # a row's cells are contiguous: one range
+            for j in range(cell_start[row + gx_lo], cell_start[row + gx_hi]):
+                rx = x[j] - xi
+                ry = y[j] - yi
+                lij = 0.5 * (li + smoothing[j])
+                r = math.sqrt(rx * rx + ry * ry)
+                w = volume[j] / thickness[j] * viscosity_laplacian(r, lij)
+                sw += w
+                sx += w * ux[j]
+                sy += w * uy[j]
         out_ux[i] = (1.0 - strength) * ux[i] + strength * sx / sw
         out_uy[i] = (1.0 - strength) * uy[i] + strength * sy / sw
     return out_ux, out_uy

@@ -1,11 +1,13 @@
 """Uniform cell list for the fixed-radius neighbour search, rebuilt each step in O(N).
 
-Particles are binned into square cells of side ``cell_size`` (at least the largest
-support radius), sorted by cell with a counting sort, and the caller permutes its
-particle arrays into that order, so the particles of one cell are contiguous in
-memory (locality) and a neighbour query visits the 3 x 3 block of cells around a
-particle. The seed paper used cells of 4 kernel radii; ``benchmarks/bench_step.py``
-measures the choice.
+Particles are binned into square cells of side ``cell_size``, sorted by cell with a
+counting sort, and the caller permutes its particle arrays into that order, so the
+particles of one cell are contiguous in memory (locality), and so are those of a run of
+cells along a row: a neighbour query takes the cells :func:`cells_within` its reach and
+walks each row of them as one range of particles. Cells may be any size; small ones
+visit fewer candidates beyond the reach, at the cost of more rows. The solver uses
+:data:`CELL_FRACTION` of the largest support radius; the seed paper used 4 radii;
+``benchmarks/bench_step.py`` measures both.
 """
 
 import math
@@ -15,21 +17,28 @@ import numpy as np
 
 from .._jit import INT, JIT
 
+#: Cell side over the largest support radius in the solver's cell list. Measured on a
+#: spreading flow of 1e5 particles (one thread): the Poly6 thickness pass took 10.7 / 8.2 /
+#: 7.6 / 6.5 / 6.9 ms and the gradient pass 20.4 / 16.3 / 14.5 / 13.9 / 13.6 ms with cells of
+#: 1.1 / 0.75 / 0.55 / 0.4 / 0.3 radii.
+CELL_FRACTION = 0.4
+
 
 @nb.njit(inline="always", cache=True)
 def cells_within(px, py, reach, x_min, y_min, cell_size, n_cx, n_cy):
     """Cells that a disc of radius ``reach`` around ``(px, py)`` can touch: ``gx_lo, gx_hi, gy_lo, gy_hi``.
 
     The ranges are half-open and cover the disc's bounding box, so they hold every
-    neighbour closer than ``reach``. With cells at least as wide as the largest support
-    radius that is at most 3 x 3 cells, and 2 x 2 for a particle whose own support is
-    under half a cell (most of them when a few front particles have a long one).
+    neighbour closer than ``reach``, whatever the cell size. The cells of one row,
+    ``gy * n_cx + gx_lo`` to ``gy * n_cx + gx_hi``, hold one contiguous range of particles.
     """
     inv = 1.0 / cell_size
-    gx_lo = max(int(math.floor((px - reach - x_min) * inv)), 0)
-    gx_hi = min(int(math.floor((px + reach - x_min) * inv)) + 1, n_cx)
-    gy_lo = max(int(math.floor((py - reach - y_min) * inv)), 0)
-    gy_hi = min(int(math.floor((py + reach - y_min) * inv)) + 1, n_cy)
+    # clamped so that 0 <= lo <= hi <= n: a query beyond the grid gives empty ranges, and
+    # cell_start[row + gx_lo] .. cell_start[row + gx_hi] stays within the row
+    gx_lo = min(max(int(math.floor((px - reach - x_min) * inv)), 0), n_cx)
+    gx_hi = max(min(int(math.floor((px + reach - x_min) * inv)) + 1, n_cx), gx_lo)
+    gy_lo = min(max(int(math.floor((py - reach - y_min) * inv)), 0), n_cy)
+    gy_hi = max(min(int(math.floor((py + reach - y_min) * inv)) + 1, n_cy), gy_lo)
     return gx_lo, gx_hi, gy_lo, gy_hi
 
 
@@ -91,7 +100,7 @@ def build_cell_list(x, y, cell_size):
     x, y : ndarray of float, shape (n,)
         Particle positions (m).
     cell_size : float
-        Cell side (m); must be at least the largest kernel support radius.
+        Cell side (m), any positive value (the kernels query :func:`cells_within`).
 
     Returns
     -------
@@ -123,21 +132,21 @@ def neighbour_pairs(x, y, radius, cell_start, x_min, y_min, cell_size, n_cx, n_c
     """
     n = x.shape[0]
     out = []
-    inv = 1.0 / cell_size
+    r_max = radius.max() if n else 0.0
     for i in range(n):
-        cx = min(max(int((x[i] - x_min) * inv), 0), n_cx - 1)
-        cy = min(max(int((y[i] - y_min) * inv), 0), n_cy - 1)
-        for gy in range(max(cy - 1, 0), min(cy + 2, n_cy)):
-            for gx in range(max(cx - 1, 0), min(cx + 2, n_cx)):
-                c = gy * n_cx + gx
-                for j in range(cell_start[c], cell_start[c + 1]):
-                    if j == i:
-                        continue
-                    dx = x[i] - x[j]
-                    dy = y[i] - y[j]
-                    r = max(radius[i], radius[j])
-                    if dx * dx + dy * dy < r * r:
-                        out.append((i, j))
+        gx_lo, gx_hi, gy_lo, gy_hi = cells_within(
+            x[i], y[i], r_max, x_min, y_min, cell_size, n_cx, n_cy
+        )
+        for gy in range(gy_lo, gy_hi):
+            row = gy * n_cx
+            for j in range(cell_start[row + gx_lo], cell_start[row + gx_hi]):
+                if j == i:
+                    continue
+                dx = x[i] - x[j]
+                dy = y[i] - y[j]
+                r = max(radius[i], radius[j])
+                if dx * dx + dy * dy < r * r:
+                    out.append((i, j))
     res = np.empty((len(out), 2), dtype=INT)
     for k in range(len(out)):
         res[k, 0] = out[k][0]

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lavahazard.sph.neighbours import build_cell_list, neighbour_pairs
+from lavahazard.sph.neighbours import CELL_FRACTION, build_cell_list, cells_within, neighbour_pairs
 
 
 def brute_force_pairs(x, y, radius):
@@ -77,10 +77,13 @@ def particle_sets(draw):
     pts += draw(st.lists(st.sampled_from(pts), min_size=n_dup, max_size=n_dup))
     x = np.array([p[0] for p in pts])
     y = np.array([p[1] for p in pts])
-    # radii up to the cell size (the contract: cell_size >= every radius), often exactly it
+    # radii up to 4 cell sizes, often exactly one (cells may be smaller than the reach: the
+    # solver's are CELL_FRACTION of the largest radius)
     frac = draw(
         st.lists(
-            st.one_of(st.just(1.0), st.floats(0.05, 1.0)), min_size=len(pts), max_size=len(pts)
+            st.one_of(st.just(1.0), st.just(1.0 / CELL_FRACTION), st.floats(0.05, 4.0)),
+            min_size=len(pts),
+            max_size=len(pts),
         )
     )
     radius = cell * np.array(frac)
@@ -178,3 +181,26 @@ def test_random_cloud_agrees_with_brute_force(n):
     y = rng.uniform(0, 30, n)
     radius = rng.uniform(0.5, 2.0, n)
     assert cell_list_pairs(x, y, radius, 2.0) == brute_force_pairs(x, y, radius)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.floats(-50.0, 50.0),
+    st.floats(-50.0, 50.0),
+    st.floats(0.0, 30.0),
+    st.integers(1, 6),
+    st.integers(1, 6),
+)
+def test_cells_within_is_clamped_to_the_grid(px, py, reach, n_cx, n_cy):
+    # 0 <= lo <= hi <= n, also for a query far outside the grid (then the range is empty), so
+    # cell_start[row + lo] .. cell_start[row + hi] never leaves its row
+    gx_lo, gx_hi, gy_lo, gy_hi = cells_within(px, py, reach, 0.0, 0.0, 1.5, n_cx, n_cy)
+    assert 0 <= gx_lo <= gx_hi <= n_cx and 0 <= gy_lo <= gy_hi <= n_cy
+    # and the ranges are the cells whose square meets the disc's bounding box
+    for gx in range(n_cx):
+        meets = gx * 1.5 <= px + reach and (gx + 1) * 1.5 > px - reach
+        assert (
+            meets == (gx_lo <= gx < gx_hi)
+            or abs(px - reach - gx * 1.5) < 1e-9
+            or abs(px + reach - (gx + 1) * 1.5) < 1e-9
+        )
