@@ -12,6 +12,8 @@ Measures, on ``scenarios/stratovolcano_hazard.toml`` (the real use: 5 m particle
 2. **Parallel efficiency**, 2 workers against 1: ``T(1) / (2 T(2))`` for the same members,
    both with warm processes (the steady state of a long ensemble), and the cold figure that
    includes starting the ``LocalCluster``.
+   The same at 2.5 m particles (12 members of seconds each), the resolution of a hazard
+   study, where the fixed cost per task weighs less.
 3. **Overhead** of the driver (drawing members, building their scenarios, folding results in,
    checkpoints) against the members' own compute time.
 4. **Peak memory** of a serial run of 100 members against 10 (a fresh process each; the
@@ -35,6 +37,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "stratovolcano_hazard.toml"
 PYTHON = sys.executable
+FINE_SPACING = 2.5  # m: particles of the resolution study (members of seconds)
+FINE_MEMBERS = 12
 
 
 def machine() -> dict:
@@ -220,6 +224,13 @@ def main():
     result["scaling"] = scaling(members, overrides)
     result["scaling"]["members"] = members
     print(f"scaling: {result['scaling']}", flush=True)
+    if not args.quick:
+        # the same ensemble at the resolution of a hazard study (members of seconds, not tenths):
+        # the fixed cost per task (scheduling, transfer, folding in) weighs less
+        fine = [*overrides, f"numerics.particle_spacing={FINE_SPACING}"]
+        result["scaling_fine"] = scaling(FINE_MEMBERS, fine)
+        result["scaling_fine"]["members"] = FINE_MEMBERS
+        print(f"scaling, {FINE_SPACING} m particles: {result['scaling_fine']}", flush=True)
     result["memory"] = peak_memory((10, 100), [*overrides, "numerics.particle_spacing=10.0"])
     print(f"memory: {result['memory']}", flush=True)
     result["machine"]["load_average_1min_at_end"] = os.getloadavg()[0]
@@ -267,6 +278,30 @@ def main():
             f"{100 * s['overhead_two_warm']:.1f} %",
         ),
         ("identical maps, 1 and 2 workers", str(s["identical_maps_1_vs_2_workers"])),
+    ]
+    if "scaling_fine" in result:
+        f = result["scaling_fine"]
+        rows += [
+            (
+                f"{FINE_MEMBERS} members at {FINE_SPACING} m particles, 1 process / 2 warm workers",
+                f"{f['serial_wall_s']:.1f} s / {f['two_warm_wall_s']:.1f} s wall "
+                f"({f['serial_compute_s'] / FINE_MEMBERS:.1f} s a member)",
+            ),
+            (
+                f"parallel efficiency at {FINE_SPACING} m, warm / cold",
+                f"{100 * f['efficiency_warm']:.0f} % / {100 * f['efficiency_cold']:.0f} %",
+            ),
+            (
+                f"member compute at {FINE_SPACING} m, 2 workers / 1 process",
+                f"{f['member_slowdown_in_parallel']:.2f}",
+            ),
+            (
+                f"overhead at {FINE_SPACING} m, serial / 2 warm workers",
+                f"{100 * f['overhead_serial']:.1f} % / {100 * f['overhead_two_warm']:.1f} %",
+            ),
+            (f"identical maps at {FINE_SPACING} m", str(f["identical_maps_1_vs_2_workers"])),
+        ]
+    rows += [
         ("peak RSS, 10 members", f"{m[10]['peak_rss_mib']:.0f} MiB"),
         (
             "peak RSS, 100 members",

@@ -172,11 +172,11 @@ class NumpySPH:
         lava = self.lava
         steep = 1.0 / (1.0 + tgx**2 + tgy**2) ** 2  # steep-bed factor (1 on flat ground)
         m = steep * lava.density * lava.gravity * h**2 / (3.0 * lava.viscosity)
-        # separation push: pairs closer than alpha sqrt((A_i + A_j) / 2) part by a quarter of
-        # the overlap each, capped at a quarter of the particle's own spacing
-        area = v / h
+        # separation push: pairs closer than alpha sqrt(min(A_i, A_j, A_ref)) part by a quarter
+        # of the overlap each, capped at a quarter of the particle's own spacing
+        area = np.minimum(v / h, self.nm.particle_spacing**2)
         alpha = self.nm.min_separation
-        d2 = alpha * alpha * 0.5 * (area[i] + area[j])
+        d2 = alpha * alpha * np.minimum(area[i], area[j])
         close = r2 < d2
         f = -0.25 * (np.sqrt(d2[close]) - r[close]) / r[close]
         px = np.bincount(i[close], f * rx[close], n)

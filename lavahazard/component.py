@@ -296,7 +296,7 @@ class LavaFlowSPH(Component):
         well_balanced=True,
         gradient_correction=True,
         viscosity_smoothing=0.0,
-        min_separation=0.5,
+        min_separation=0.45,
         min_dt=None,
         max_dt=None,
     ):

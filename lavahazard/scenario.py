@@ -599,7 +599,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
         "min_separation": Key(
             "float",
-            default=0.5,
+            default=0.45,
             lo=0.0,
             hi=0.9,
             doc="Particles closer than this many local spacings are pushed apart (0: off).",
@@ -1014,7 +1014,7 @@ class NumericsSection:
     well_balanced: bool = True
     gradient_correction: bool = True
     viscosity_smoothing: float = 0.0
-    min_separation: float = 0.5
+    min_separation: float = 0.45
     accuracy: str = "balanced"
     min_dt: float | None = None
     max_dt: float | None = None

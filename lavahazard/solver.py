@@ -167,7 +167,7 @@ class Numerics:
     solver_tolerance: float = 1e-8
     emit_per_step: int = 64
     cell_margin: float = 0.1
-    min_separation: float = 0.5
+    min_separation: float = 0.45
 
     @property
     def particle_volume(self) -> float:
@@ -415,7 +415,7 @@ class SPHSolver:
             x, y, self.volume, thickness, self.smoothing, tz, tgx, tgy, *self._cell_args(),
             nm.well_balanced, nm.gradient_correction, gx, gy,
             self.effects.rheology, lava.density, lava.gravity, mu, tau, mob,
-            nm.min_separation, px, py,
+            nm.min_separation, nm.particle_spacing**2, px, py,
         )  # fmt: skip
         self._push = (px, py)
         return gx, gy, mob

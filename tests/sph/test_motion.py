@@ -58,7 +58,7 @@ def gradient_and_mobility(
     gx, gy, mob = (np.empty(n) for _ in range(3))
     surface_gradient(
         x[o], y[o], volume[o], thickness[o], smoothing[o], tz[o], tgx[o], tgy[o], *cargs,
-        well_balanced, correct, gx, gy, 0, rho, g, mu, tau, mob, 0.0, np.empty(n), np.empty(n),
+        well_balanced, correct, gx, gy, 0, rho, g, mu, tau, mob, 0.0, 1.0, np.empty(n), np.empty(n),
     )  # fmt: skip
     return _unpermute(o, gx, gy, mob)
 
@@ -539,27 +539,30 @@ def push_by_code(x, y, volume, thickness, smoothing, alpha):
     gx, gy, mob, px, py = (np.empty(n) for _ in range(5))
     surface_gradient(
         x[o], y[o], volume[o], thickness[o], smoothing[o], z, z, z, *cargs, True, True, gx, gy,
-        0, RHO, G, np.array([MU]), np.zeros(1), mob, alpha, px, py,
+        0, RHO, G, np.array([MU]), np.zeros(1), mob, alpha, 1.0, px, py,
     )  # fmt: skip
     return _unpermute(o, px, py)
 
 
 def test_separation_push_hand_values():
-    # areas 1 m2 each: s_ij = 1, alpha 0.5 -> d_min 0.5; a pair 0.2 m apart along x overlaps by
+    # areas 1 m2 each (reference 9): s_ij = 1, alpha 0.5 -> d_min 0.5; a pair 0.2 m apart overlaps by
     # 0.3 m and i moves a quarter of it away from j
-    px, py = separation_push(0, 1, 0.2, 0.0, 0.04, 1.0, 1.0, 0.5)
+    px, py = separation_push(0, 1, 0.2, 0.0, 0.04, 1.0, 1.0, 0.5, 9.0)
     assert px == pytest.approx(-0.075, rel=1e-14) and py == 0.0
-    # areas 1 and 3: s_ij = sqrt(2); along y, 0.5 m apart: overlap 0.5 sqrt(2) - 0.5
-    px, py = separation_push(0, 1, 0.0, -0.5, 0.25, 1.0, 3.0, 0.5)
-    assert px == 0.0 and py == pytest.approx(0.25 * (0.5 * math.sqrt(2.0) - 0.5), rel=1e-14)
+    # areas 4 and 3 (reference 9): s_ij = sqrt(3); along y, 0.5 m apart: overlap 0.5 sqrt(3) - 0.5
+    px, py = separation_push(0, 1, 0.0, -0.5, 0.25, 4.0, 3.0, 0.5, 9.0)
+    assert px == 0.0 and py == pytest.approx(0.25 * (0.5 * math.sqrt(3.0) - 0.5), rel=1e-14)
+    # a thin front column (area 100) next to a reference one (area 4): the reference spacing
+    px, py = separation_push(0, 1, 0.5, 0.0, 0.25, 100.0, 100.0, 0.5, 4.0)
+    assert px == pytest.approx(-0.25 * (1.0 - 0.5), rel=1e-14) and py == 0.0
     # at or beyond the minimum separation: nothing
-    assert separation_push(0, 1, 0.5, 0.0, 0.25, 1.0, 1.0, 0.5) == (0.0, 0.0)
-    assert separation_push(0, 1, 0.9, 0.0, 0.81, 1.0, 1.0, 0.5) == (0.0, 0.0)
+    assert separation_push(0, 1, 0.5, 0.0, 0.25, 1.0, 1.0, 0.5, 9.0) == (0.0, 0.0)
+    assert separation_push(0, 1, 0.9, 0.0, 0.81, 1.0, 1.0, 0.5, 9.0) == (0.0, 0.0)
 
 
 def test_coincident_particles_part_in_opposite_directions():
-    a = separation_push(3, 7, 0.0, 0.0, 0.0, 4.0, 4.0, 0.5)
-    b = separation_push(7, 3, 0.0, 0.0, 0.0, 4.0, 4.0, 0.5)
+    a = separation_push(3, 7, 0.0, 0.0, 0.0, 4.0, 4.0, 0.5, 9.0)
+    b = separation_push(7, 3, 0.0, 0.0, 0.0, 4.0, 4.0, 0.5, 9.0)
     assert a[0] == -b[0] and a[1] == -b[1]
     assert math.hypot(*a) == pytest.approx(0.25 * 0.5 * 2.0, rel=1e-14)  # a quarter of d_min
 

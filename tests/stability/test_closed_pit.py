@@ -107,13 +107,13 @@ LAKE_AT_REST_XFAIL = pytest.mark.xfail(
     strict=True,
     reason=(
         "lake not at rest with the variable smoothing length (the default): 2300 s after the vent "
-        "stopped, particles still move at up to 4.4e-3 m/s (3.4e-2 of the lake's levelling speed; "
-        "median 6.5e-4 m/s) and the surface ripples by 2.9 % of the lake's depth (at s = 1.5 m, "
-        "5800 s after: 3.6e-2 U, ripple 3.1 %); the residual decays too slowly to matter (with l "
+        "stopped, particles still move at up to 4.8e-3 m/s (3.8e-2 of the lake's levelling speed; "
+        "median 9.0e-4 m/s) and the surface ripples by 5.0 % of the lake's depth (at s = 1.5 m, "
+        "5800 s after: 6.8e-2 U, ripple 4.5 %); the residual decays too slowly to matter (with l "
         "frozen once the vent stops it falls to 1.4e-3 m/s in 2200 s; 3-5e-3 m/s after 30000 s "
         "with l adapting; c_diff 0.02, Heun, or re-adapting l only on changes above 5 % change "
-        "nothing) and does not appear with variable_smoothing = false (3.8e-5 m/s at s = 2.5 m, "
-        "1e-13 m/s at s = 1.5 m, surface flat to 4e-3): with l_i = eta sqrt(V_i/h_i) varying from "
+        "nothing) and does not appear with variable_smoothing = false (2.4e-5 m/s at s = 2.5 m, "
+        "1.7e-8 m/s at s = 1.5 m, surface flat to 5e-3): with l_i = eta sqrt(V_i/h_i) varying from "
         "the lake's middle to its shore, the particle arrangements that leave S = H + h flat are "
         "reached only through slow rearrangements of the particles"
     ),
@@ -151,10 +151,10 @@ def test_lake_at_rest(variable_smoothing, particle_spacing, duration, report):
     * held: no lava left the pit.
 
     Measured residual speed (CI size, 2300 s after the vent stopped), fixed smoothing length:
-    3.8e-5 m/s (1.9e-4 U; median 3.1e-6 m/s), surface flat to 3.8e-3 of the depth (1e-13 m/s at
-    full size, ``s = 1.5 m``, 5800 s after; flat to 4.0e-3); the variable smoothing length (the
-    default) keeps 4.4e-3 m/s (3.4e-2 U; median 6.5e-4 m/s) and a 2.9 % ripple (3.6e-2 U and
-    3.1 % at full size): the xfail. (The CI case with a fixed length came to rest once the
+    2.4e-5 m/s (1.2e-4 U; median 3.3e-6 m/s), surface flat to 3.9e-3 of the depth (1.7e-8 m/s at
+    full size, ``s = 1.5 m``, 5800 s after; flat to 4.7e-3); the variable smoothing length (the
+    default) keeps 4.8e-3 m/s (3.8e-2 U; median 9.0e-4 m/s) and a 5.0 % ripple (6.8e-2 U and
+    4.5 % at full size): the xfail. (The CI case with a fixed length came to rest once the
     separation push was added; before it, it kept 9.0e-3 U.)
     """
     sc = _lake(variable_smoothing, particle_spacing, duration)

@@ -65,7 +65,9 @@ def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duratio
     accelerate away from the vent, which builds a mound no lubrication argument bounds
     (measured 17.9 m): the bound is the inviscid speed of the thickest column so far
     (:class:`InviscidFromThickestColumn`), no thickness bound is checked, and no advisory is
-    given. Measured (CI): 19.7 m/s without inertia (29 m/s at full size, by 19 s), 8.7 m/s with.
+    given. Measured (CI): 19.4 m/s without inertia (27.6 m/s at full size, by 19 s; reduced
+    Reynolds number up to 43 and 107, above 1 for 46 % and 62 % of the lava), 8.7 m/s with
+    (10.3 m/s at full size).
 
     Case check: the vent's volume is all there: emitted = Q t to within one particle.
     """

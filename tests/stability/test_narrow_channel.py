@@ -49,8 +49,8 @@ def test_lava_stays_in_a_one_cell_channel(particle_spacing, duration, report):
     the centre line, into single file, where the difference-form gradient pushes equal columns
     no further apart; before the separation push (``[numerics] min_separation``) pairs met at
     ``r = 0`` by 350 s, the thickness spiked to 5.4 m and a particle ran back up the channel at
-    49 m/s. Measured (CI): 1.7 m/s, 2.6 m thick, closest pair 0.78 m (0.31 spacings), front at
-    208 m; full size 2.0 m/s, 2.8 m, 0.40 m (0.32 spacings).
+    49 m/s. Measured (CI): 1.8 m/s, 2.4 m thick, closest pair 0.58 m (0.23 spacings), front at
+    213 m; full size 3.2 m/s, 2.7 m, 0.35 m (0.28 spacings), front at 275 m.
     """
     sc = scene(
         duration=duration,

@@ -62,7 +62,7 @@ def test_steep_slope_is_stable_and_bounded(
     raises ``sin`` to at most 1 while the thickness normal to the bed stays ``h cos(theta)``:
     ``cos^2(theta) <= sin(theta)`` for ``theta >= 38.2`` degrees, so the same bound holds there.
     Measured (CI): 1.11 m/s against 3.6 m/s at 45 degrees, 0.48 against 4.4 at 60; thickness up
-    to 1.09 and 1.12 h0 (full size: 1.07 and 1.10 h0; it reached 1.28 h0 before the separation
+    to 1.09 and 1.12 h0 (full size: 1.07 and 1.11 h0; it reached 1.28 h0 before the separation
     push kept particles from pairing up, ``docs/physics.md``).
 
     Case check: the lava goes downhill only (nothing uphill of the body's rear edge) and its

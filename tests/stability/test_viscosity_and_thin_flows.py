@@ -79,7 +79,7 @@ def test_very_low_viscosity(effects, report):
     run must then keep every other invariant, stay under the law's own bound (the lubrication
     speed on a vertical surface, 1277 m/s), and say so: a ``LavaHazardWarning`` and the
     dataset's ``lubrication_advisory`` name the reduced Reynolds number and the fix (the
-    ``inertia`` effect). Measured: reduced Reynolds number up to 2e5.
+    ``inertia`` effect). Measured: 185 m/s, reduced Reynolds number up to 1.2e4.
     """
     h0, mu = 0.1, 0.1
     sc = _body(mu, h0, 30.0, effects=effects)
@@ -147,8 +147,8 @@ def test_very_thin_flow(slope, particle_spacing, report):
 
     Bound: ``h_max = 1.25 h0``; the lubrication speed on a vertical surface,
     ``rho g h_max^2 / (3 mu) = 0.051 m/s`` (the sheet itself moves at 5.6e-3 m/s on 10 degrees).
-    Measured on flat ground: 6e-5 m/s, 1.014 h0; on the slope 7.5e-3 m/s and 1.18 h0 (CI; 1.17 h0
-    at full size), at the front of the stretching box. The slope is the hard part: the sheet's
+    Measured on flat ground: 6e-5 m/s, 1.014 h0; on the slope 7.6e-3 m/s and 1.18 h0 (CI and full
+    size), at the front of the stretching box. The slope is the hard part: the sheet's
     Peclet number ``tan(theta) l / h`` is about 40, so the flow is a kinematic wave (speed
     ``3 u``), which the advective step limit follows (``KINEMATIC_WAVE_FACTOR``; with the particle
     speed alone the sheet grew to 1.67 h0), and down-slope lines of particles close in, which
