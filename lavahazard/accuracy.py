@@ -97,6 +97,7 @@ _NUMERICS_COLUMNS = (
     "well_balanced",
     "gradient_correction",
     "viscosity_smoothing",
+    "min_separation",
 )
 
 #: Time-step floor (s) of every benchmark run, 50 times below the smallest step a working
@@ -630,6 +631,8 @@ def _variations(s: float) -> list[Row]:
         row("visc 0.1", "viscosity smoothing", viscosity_smoothing=0.1),
         row("visc 0.3", "viscosity smoothing", viscosity_smoothing=0.3),
         row("visc 1", "viscosity smoothing", viscosity_smoothing=1.0),
+        row("no separation", "separation push", min_separation=0.0),
+        row("separation 0.25", "separation push", min_separation=0.25),
         row("no grad corr", "gradient", gradient_correction=False),
         row("not well-bal.", "gradient", well_balanced=False),
         row("eta=2.5 c_diff=0.4", "combination", smoothing_factor=2.5, c_diff=0.4),
