@@ -144,8 +144,9 @@ class Numerics:
     cell_margin : float
         ``l`` may grow by this fraction of the largest ``l`` in one step.
     min_separation : float
-        Particles closer than this many local spacings ``sqrt(V/h)`` are pushed apart
-        (:func:`lavahazard.sph.motion.separation_push`); 0 switches the push off.
+        Particles closer than this many local spacings (``sqrt(V/h)``, at most the nominal
+        spacing) are pushed apart (:func:`lavahazard.sph.motion.separation_push`); 0 switches
+        the push off.
     """
 
     particle_spacing: float = 2.0
