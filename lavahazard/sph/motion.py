@@ -65,9 +65,10 @@ def separation_push(i, j, rx, ry, r2, area_i, area_j, alpha, area_ref):
     The local spacing of a pair is ``s_ij = sqrt(min(A_i, A_j, A_ref))``, ``A = V/h`` a
     column's area and ``A_ref = V/h_ref`` the nominal one: the smallest, because at a front
     the SPH thickness falls towards zero and a thin column's area grows without bound, while
-    the particles there stay about as close as in the body. (With the mean of the areas the
-    push spread the constant-volume current's front by a further 0.5 % at 2 m particles and
-    its 0.01 m threshold front by 2.5 %.) Thick lava keeps its own, closer spacing. A pair
+    the particles there stay about as close as in the body. (With the mean of the areas, at
+    ``alpha = 0.5`` and 4 m particles, the constant-volume front was +3.0/+2.8/+2.7 % at
+    600/1800/3600 s against +2.0/+1.9/+1.8 % with the smallest.) Thick lava keeps its own,
+    closer spacing. A pair
     closer than ``alpha s_ij`` is pushed apart along the line joining them, each particle by
     a quarter of the overlap ``alpha s_ij - r``: a pair meets the minimum separation after a
     few steps. Coincident particles (``r = 0``) part along a direction fixed by their indices
