@@ -814,18 +814,14 @@ class LavaFlowSPH(Component):
             "volume_error": 0.0 if s is None else s.volume_error(),
             "thickness_threshold_m": self._threshold,
             "effects": ", ".join(self._effects.names),
+            **({} if s is None else s.lubrication_attrs()),
         }
         data_vars = {
             "topographic__elevation": elevation,
-            "lava_thickness": rec.thickness,
-            "max_lava_thickness": rec.max_thickness,
-            "arrival_time": rec.arrival_time,
+            **rec.map_variables(),
             "vent_x": (("vent",), np.array([v.x for v in self._vents], dtype=float)),
             "vent_y": (("vent",), np.array([v.y for v in self._vents], dtype=float)),
         }
-        if rec.temperature is not None:
-            data_vars["lava_temperature"] = rec.temperature
-            data_vars["max_surface_temperature"] = rec.max_temperature
         if self._effects.solidification:
             data_vars["deposit_thickness"] = self._deposit_written
         return build_dataset(

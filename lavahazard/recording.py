@@ -49,6 +49,23 @@ class GridRecorder:
         self.max_temperature = np.full(shape, np.nan) if temperature else None
         self._heat = np.zeros(shape) if temperature else None
 
+    def map_variables(self) -> dict:
+        """The rasters recorded so far, by output name (``dataset`` variables on ``(y, x)``).
+
+        ``lava_thickness``, ``max_lava_thickness`` and ``arrival_time``, and with a temperature
+        ``lava_temperature`` and ``max_surface_temperature``; the caller adds the terrain, the
+        vents and the deposit.
+        """
+        out = {
+            "lava_thickness": self.thickness,
+            "max_lava_thickness": self.max_thickness,
+            "arrival_time": self.arrival_time,
+        }
+        if self.temperature is not None:
+            out["lava_temperature"] = self.temperature
+            out["max_surface_temperature"] = self.max_temperature
+        return out
+
     def window(self, solver):
         """Node window ``(r_lo, r_hi, c_lo, c_hi)`` that holds every node a particle's kernel reaches."""
         ta = self.terrain

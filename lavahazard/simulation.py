@@ -301,15 +301,10 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
     elevation[ta.closed] = np.nan
     data_vars = {
         "topographic__elevation": elevation,
-        "lava_thickness": recorder.thickness,
-        "max_lava_thickness": recorder.max_thickness,
-        "arrival_time": recorder.arrival_time,
+        **recorder.map_variables(),
         "vent_x": (("vent",), np.array([v.x for v in scenario.vents], dtype=float)),
         "vent_y": (("vent",), np.array([v.y for v in scenario.vents], dtype=float)),
     }
-    if recorder.temperature is not None:
-        data_vars["lava_temperature"] = recorder.temperature
-        data_vars["max_surface_temperature"] = recorder.max_temperature
     if solver.deposit is not None:
         deposit = solver.deposit.copy()
         deposit[ta.closed] = 0.0
@@ -347,13 +342,12 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
         "stop_reason": stop_reason or "end of run",
         "volume_error": solver.volume_error(),
         "vent_backlog_m3": float(solver.emitter.backlog.sum()),
-        "max_reduced_reynolds": solver.reynolds["max"],
-        "inertial_volume_share": solver.inertial_share(),
+        **solver.lubrication_attrs(),
     }
-    advisory = solver.reynolds_advisory()
-    if advisory is not None:
-        attrs["lubrication_advisory"] = advisory
-        warnings.warn(f"{scenario.run.name}: {advisory}", LavaHazardWarning, stacklevel=3)
+    if "lubrication_advisory" in attrs:
+        warnings.warn(
+            f"{scenario.run.name}: {attrs['lubrication_advisory']}", LavaHazardWarning, stacklevel=3
+        )
     extra = c.extra
     if "implicit_steps" in extra:
         ratios = extra.get("dt_over_explicit_uncapped") or [0.0]

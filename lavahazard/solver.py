@@ -255,7 +255,7 @@ class SPHSolver:
         self.solidified_volume = 0.0
         self.deposit = np.zeros(terrain.elevation.shape) if fx.solidification else None
         self.at_rest = False
-        self.reynolds = {"max": 0.0, "now": 0.0, "share_time": 0.0}
+        self.reynolds = {"max": 0.0, "share_time": 0.0}
         self.cells = None
         self._mu = np.array([lava.viscosity], dtype=np.float64)
         self._tau = np.array([lava.yield_strength if fx.bingham else 0.0], dtype=np.float64)
@@ -449,8 +449,7 @@ class SPHSolver:
         adv, dif, i_adv, i_dif = step_limits(
             self.smoothing, self.thickness, ux, uy, mob, wave, KINEMATIC_WAVE_FACTOR
         )
-        if not self.effects.inertia:
-            self._track_reynolds(ux, uy, mob)
+        share = 0.0 if self.effects.inertia else self._track_reynolds(ux, uy, mob)
         dt_adv = nm.c_adv * adv
         dt_dif = nm.c_diff * dif
         dt = min(dt_adv, dt_dif)
@@ -475,10 +474,12 @@ class SPHSolver:
             c.n_diffusive_limited += 1
         else:
             c.n_advective_limited += 1
+        self.reynolds["share_time"] += share * dt
         return dt
 
     def _track_reynolds(self, ux, uy, mob):
-        """Keep the largest reduced Reynolds number of the lubrication law, and where it was.
+        """Keep the largest reduced Reynolds number of the lubrication law, and where it was;
+        return the share of the volume above :data:`REYNOLDS_ADVISORY` now.
 
         ``Re* = (h / l) Re = 3 |u| M / (g l)``: the distance a column travels while basal drag
         brings it to its lubrication speed (``|u| M / g``, the drag time ``M / g =
@@ -495,7 +496,7 @@ class SPHSolver:
                 max=re, t=self.t, x=float(self.x[i]), y=float(self.y[i]),
                 thickness=float(self.thickness[i]), speed=float(math.hypot(ux[i], uy[i])),
             )  # fmt: skip
-        r["now"] = share
+        return share
 
     def inertial_share(self) -> float:
         """Share of the lava, by volume and averaged over the simulated time, with ``Re* > 1``.
@@ -505,6 +506,19 @@ class SPHSolver:
         integrator (which does not track it).
         """
         return self.reynolds["share_time"] / self.t if self.t > 0.0 else 0.0
+
+    def lubrication_attrs(self) -> dict:
+        """Dataset attributes of the lubrication law's range: ``max_reduced_reynolds``,
+        ``inertial_volume_share`` and, when :meth:`reynolds_advisory` has one,
+        ``lubrication_advisory``."""
+        attrs = {
+            "max_reduced_reynolds": self.reynolds["max"],
+            "inertial_volume_share": self.inertial_share(),
+        }
+        advisory = self.reynolds_advisory()
+        if advisory is not None:
+            attrs["lubrication_advisory"] = advisory
+        return attrs
 
     def reynolds_advisory(self) -> str | None:
         """Why the lubrication law was out of its range in this run, or None.
@@ -735,7 +749,6 @@ class SPHSolver:
             c.dt_min = min(c.dt_min, dt)
             c.dt_max = max(c.dt_max, dt)
             c.dt_last = dt
-            self.reynolds["share_time"] += self.reynolds["now"] * dt
             if self.n and nm.integrator == "heun" and not fx.inertia:
                 x0, y0, u0x, u0y = self.x, self.y, ux, uy
                 self.x = x0 + dt * u0x

@@ -249,6 +249,9 @@ def test_from_scenario_is_simulate(reference):
     assert ds.lava_thickness.attrs["units"] == "m"
     np.testing.assert_array_equal(ds.max_lava_thickness, reference.max_lava_thickness)
     np.testing.assert_array_equal(ds.vent_x, [VENT[0]])
+    # the lubrication law's range, as simulate() reports it (the same steps, the same numbers)
+    for key in ("max_reduced_reynolds", "inertial_volume_share"):
+        assert ds.attrs[key] == reference.attrs[key]
 
 
 @pytest.mark.parametrize(
