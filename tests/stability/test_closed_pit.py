@@ -106,17 +106,19 @@ def _lake(variable_smoothing, particle_spacing, duration):
 LAKE_AT_REST_XFAIL = pytest.mark.xfail(
     strict=True,
     reason=(
-        "lake not at rest with the variable smoothing length (the default): 2300 s after the vent "
-        "stopped, particles still move at up to 4.8e-3 m/s (3.8e-2 of the lake's levelling speed; "
-        "median 9.0e-4 m/s) and the surface ripples by 5.0 % of the lake's depth (at s = 1.5 m, "
-        "5800 s after: 6.8e-2 U, ripple 4.5 %); the residual decays too slowly to matter (with l "
-        "frozen once the vent stops it falls to 1.4e-3 m/s in 2200 s; 3-5e-3 m/s after 30000 s "
-        "with l adapting; c_diff 0.02, Heun, max_smoothing_ratio 1.5-2, smoothing_factor 2.5, or "
-        "re-adapting l only on changes above 5 % change little; a density summed with each pair's "
-        "mean l cuts it to 1.0e-2 U and a 1.2 % ripple, not enough) and does not appear with variable_smoothing = false (2.4e-5 m/s at s = 2.5 m, "
-        "1.7e-8 m/s at s = 1.5 m, surface flat to 5e-3): with l_i = eta sqrt(V_i/h_i) varying from "
-        "the lake's middle to its shore, the particle arrangements that leave S = H + h flat are "
-        "reached only through slow rearrangements of the particles"
+        "lake not at rest with the variable smoothing length (the default): with l_i = eta "
+        "sqrt(V_i/h_i) varying from the lake's middle to its shore (5.4 to 11 m at s = 2.5 m) the "
+        "particles never settle (at 10 000 s: 6.4e-3 to 2.8e-2 U and a 1.2-3.6 % ripple over "
+        "output intervals of 50, 100, 250 s and none). It is the spatial variation of l, not its "
+        "adaptation in time: l frozen per particle after 300 s or 1000 s keeps 1-2e-2 U; l held "
+        "within 2 % of l0 (max_smoothing_ratio 1.02) settles by 3400-5700 s as the fixed length "
+        "does, within 10 % only in one of two runs, within 30 % not. Tried and measured, not kept: "
+        "c_diff down to 0.02, Heun, re-adapting l only on >5 % changes, max_smoothing_ratio 1.5-2, "
+        "smoothing_factor 2.5, velocity smoothing 0.2-0.9, a Shepard-smoothed l field, a density "
+        "summed with each pair's mean l (best: 1.3e-3 U and a 0.5 % ripple at 10 000 s in one run, "
+        "8.3e-3 U in another), a variational (grad-h) Poly6 gradient (particles stack where "
+        "Poly6's gradient vanishes: ripple 14-66 %) and Fickian particle shifting (spreads the "
+        "shore: ripple > 70 %)"
     ),
 )
 
@@ -125,8 +127,8 @@ LAKE_AT_REST_XFAIL = pytest.mark.xfail(
 @pytest.mark.parametrize(
     ("variable_smoothing", "particle_spacing", "duration"),
     [
-        pytest.param(True, 2.5, 2500.0, id="variable-l-ci", marks=LAKE_AT_REST_XFAIL),
-        pytest.param(False, 2.5, 2500.0, id="fixed-l-ci"),
+        pytest.param(True, 2.5, 6000.0, id="variable-l-ci", marks=LAKE_AT_REST_XFAIL),
+        pytest.param(False, 2.5, 6000.0, id="fixed-l-ci"),
         pytest.param(
             True, 1.5, 6000.0, id="variable-l-full", marks=[pytest.mark.slow, LAKE_AT_REST_XFAIL]
         ),
@@ -151,12 +153,14 @@ def test_lake_at_rest(variable_smoothing, particle_spacing, duration, report):
       under ``1e-3 h_L / R_L``;
     * held: no lava left the pit.
 
-    Measured residual speed (CI size, 2300 s after the vent stopped), fixed smoothing length:
-    2.4e-5 m/s (1.2e-4 U; median 3.3e-6 m/s), surface flat to 3.9e-3 of the depth (1.7e-8 m/s at
-    full size, ``s = 1.5 m``, 5800 s after; flat to 4.7e-3); the variable smoothing length (the
-    default) keeps 4.8e-3 m/s (3.8e-2 U; median 9.0e-4 m/s) and a 5.0 % ripple (6.8e-2 U and
-    4.5 % at full size): the xfail. (The CI case with a fixed length came to rest once the
-    separation push was added; before it, it kept 9.0e-3 U.)
+    How it comes to rest (fixed smoothing length): a few thousand seconds of particle
+    rearrangement (bursts up to 0.2 U), then an exponential decay to round-off (1e-13 U by
+    7800 s). The bounds are first met at 1770-4450 s (s = 2.5 m) and 2720-4330 s (s = 1.5 m)
+    over output intervals of 50, 100, 250 s and none (the record times cut steps, which changes
+    the particles' path); at 2500 s two of the four were not yet at rest (6.0e-3 U and
+    4.4e-2 U), hence the 6000 s runs. Measured at 6000 s, the worst of the four intervals:
+    1.4e-5 U (s = 2.5 m) and 6.3e-4 U (s = 1.5 m), ripple 0.40-0.47 %. The variable smoothing
+    length (the default) does not come to rest: the xfail.
     """
     sc = _lake(variable_smoothing, particle_spacing, duration)
     h_max, bound = _pit_bounds(terrain_grid(sc), 5.0, 15.0, 1.0e5, 4.0, math.hypot(80.0, 80.0))
