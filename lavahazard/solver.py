@@ -605,6 +605,9 @@ class SPHSolver:
             if dt < dt_cap:
                 c.setdefault("dt_over_explicit_uncapped", []).append(r)
         self._implicit_gradient = (sgx, sgy)
+        if not self.effects.inertia:
+            # the advisory holds for the implicit step's velocities too
+            self.reynolds["share_time"] += self._track_reynolds(ux, uy, mob) * dt
         return ux, uy, mob, dt
 
     def _near_active_vent(self):

@@ -7,6 +7,7 @@ import pytest
 
 import lavahazard as lh
 from lavahazard import analytical as an
+from lavahazard.errors import LavaHazardWarning
 from lavahazard.simulation import build_solver
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -83,3 +84,28 @@ def test_implicit_is_stable_for_absurd_steps(dt):
     )
     r = np.sqrt(r2 / an.CONSTANT_VOLUME_MOMENT)
     assert 60.0 < r < 160.0
+
+
+def _short(viscosity, integrator):
+    sc = lh.Scenario.from_toml(ROOT / "scenarios" / "huppert_constant_volume.toml").with_overrides([
+        "numerics.particle_spacing=4.0", f"numerics.integrator={integrator}",
+        "run.duration=600", "run.output_times=[600.0]", f"lava.viscosity={viscosity}",
+    ])  # fmt: skip
+    return lh.simulate(sc)
+
+
+def test_implicit_tracks_the_reduced_reynolds_number():
+    """The lubrication advisory holds for the implicit integrator too: its largest reduced
+    Reynolds number agrees with the explicit solver's on the same release (measured 4.51 and
+    4.95 over 600 s at 10^4 Pa s: the collapse of the 5 m cylinder), and a lava ten thousand
+    times more fluid (1 Pa s) gets the advisory (17 % of the volume above Re* = 1; 12 % explicit)."""
+    explicit = _short(1.0e4, "euler").attrs
+    implicit = _short(1.0e4, "implicit").attrs
+    assert implicit["max_reduced_reynolds"] == pytest.approx(
+        explicit["max_reduced_reynolds"], rel=0.2
+    )
+    assert "lubrication_advisory" not in implicit
+    with pytest.warns(LavaHazardWarning, match="add 'inertia'"):
+        fluid = _short(1.0, "implicit").attrs
+    assert fluid["inertial_volume_share"] > 0.05
+    assert "reduced Reynolds number" in fluid["lubrication_advisory"]
