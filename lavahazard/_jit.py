@@ -1,9 +1,10 @@
-"""JIT flags and dtypes for every Numba kernel of the package (one place, as in numba_celltree's constants).
+"""JIT flags and dtypes for every Numba kernel of the package.
 
-``cache=True`` writes compiled kernels next to the source (``__pycache__``) so that later
-processes (ensemble workers, the next CLI run) load them instead of compiling again.
-No kernel is built by a factory that closes over other jitted functions: that defeats
-the cache (numba_celltree issue #79). Effects are chosen by integer mode arguments.
+They live in one place, as in numba_celltree's constants. ``cache=True`` writes compiled
+kernels next to the source (``__pycache__``) so that later processes (ensemble workers,
+the next CLI run) load them instead of compiling again. No kernel is built by a factory
+that closes over other jitted functions: that defeats the cache (numba_celltree issue
+#79). Effects are chosen by integer mode arguments.
 """
 
 import hashlib

@@ -1,7 +1,8 @@
 """Analytical solutions the solver is validated against (Huppert 1982), and how fronts are measured.
 
-Axisymmetric viscous gravity currents on a horizontal plane, ``dh/dt = (beta / r) d/dr(r h^3 dh/dr)``
-with ``beta = g / (3 nu)``, ``nu = mu / rho`` (Huppert 1982):
+Axisymmetric viscous gravity currents on a horizontal plane,
+``dh/dt = (beta / r) d/dr(r h^3 dh/dr)`` with ``beta = g / (3 nu)``, ``nu = mu / rho``
+(Huppert 1982):
 
 - constant volume ``V``: ``r_N(t) = 0.8941 (beta V^3 t)^(1/8)`` and
   ``h(r, t) = [4 V / (3 pi r_N^2)] (1 - r^2 / r_N^2)^(1/3)``;
@@ -44,13 +45,16 @@ CONSTANT_VOLUME_MOMENT = 3.0 / 7.0
 
 
 def constant_volume_front(t, volume, viscosity, density=2500.0, gravity=9.81):
-    """Front radius (m) of an axisymmetric constant-volume current, ``0.8941 (beta V^3 t)^(1/8)``."""
+    """Front radius (m) of an axisymmetric constant-volume current.
+
+    ``r_N = 0.8941 (beta V^3 t)^(1/8)``.
+    """
     beta = gravity * density / (3.0 * viscosity)
     return 0.8941 * (beta * volume**3 * np.asarray(t, dtype=float)) ** 0.125
 
 
 def constant_volume_profile(r, t, volume, viscosity, density=2500.0, gravity=9.81):
-    """Thickness (m) of the constant-volume similarity solution at radius ``r`` (m), time ``t`` (s)."""
+    """Thickness (m) of the constant-volume similarity solution at ``r`` (m), ``t`` (s)."""
     rn = constant_volume_front(t, volume, viscosity, density, gravity)
     s = np.clip(1.0 - (np.asarray(r, dtype=float) / rn) ** 2, 0.0, None)
     return 4.0 * volume / (3.0 * math.pi * rn**2) * s ** (1.0 / 3.0)
@@ -97,7 +101,10 @@ def constant_flux_profile(n=200_001):
 
 
 def constant_flux_front(t, rate, viscosity, density=2500.0, gravity=9.81, zeta_n=0.7150):
-    """Front radius (m) of an axisymmetric constant-flux current, ``zeta_N (beta Q^3)^(1/8) t^(1/2)``."""
+    """Front radius (m) of an axisymmetric constant-flux current.
+
+    ``r_N = zeta_N (beta Q^3)^(1/8) t^(1/2)``.
+    """
     beta = gravity * density / (3.0 * viscosity)
     return zeta_n * (beta * rate**3) ** 0.125 * np.sqrt(np.asarray(t, dtype=float))
 
@@ -122,7 +129,10 @@ def moment_front(thickness, x, y, centre, moment):
 
 
 def threshold_front(thickness, x, y, centre, threshold=0.01):
-    """Front radius (m): the azimuthal mean over 64 rays of the farthest node at or above ``threshold``."""
+    """Front radius (m) where the thickness reaches ``threshold``.
+
+    The azimuthal mean over 64 rays of the farthest node at or above ``threshold``.
+    """
     xx, yy = np.meshgrid(x - centre[0], y - centre[1])
     r = np.hypot(xx, yy)
     ang = np.arctan2(yy, xx)

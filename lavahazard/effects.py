@@ -4,17 +4,22 @@ The scene's ``[physics] effects`` list becomes an :class:`Effects` record of fla
 solver reads it once, when it is built, and from then on runs only the kernels of the
 effects that are on:
 
-========================  ===============================================  ==========================
-effect                    what runs                                        kernels (compiled lazily)
-========================  ===============================================  ==========================
-``viscous``               Newtonian lubrication mobility (always there)     ``sph.motion``
-``bingham``               rheology mode ``BINGHAM`` in the motion kernel    ``physics.rheology``
-``cooling``               per-particle temperature, surface heat loss       ``physics.thermal.cool``
-``heat_diffusion``        SPH conduction between neighbours                 ``sph.conduction``
-``temperature_viscosity`` viscosity / yield strength from temperature       ``physics.viscosity``
-``solidification``        cold or arrested particles freeze into terrain    ``sph.deposition``
-``inertia``               shallow-water momentum with basal drag            ``sph.motion.inertial_velocity``
-========================  ===============================================  ==========================
+=========================  =======================================  ================================
+effect                     what runs                                kernels (compiled lazily)
+=========================  =======================================  ================================
+``viscous``                Newtonian lubrication mobility           ``sph.motion``
+                           (always there)
+``bingham``                rheology mode ``BINGHAM`` in the         ``physics.rheology``
+                           motion kernel
+``cooling``                per-particle temperature, surface        ``physics.thermal.cool``
+                           heat loss
+``heat_diffusion``         SPH conduction between neighbours        ``sph.conduction``
+``temperature_viscosity``  viscosity / yield strength from          ``physics.viscosity``
+                           temperature
+``solidification``         cold or arrested particles freeze        ``sph.deposition``
+                           into terrain
+``inertia``                shallow-water momentum with basal drag   ``sph.motion.inertial_velocity``
+=========================  =======================================  ================================
 
 Numba compiles a kernel the first time it is called, and the solver never calls the
 kernel of an effect that is off: an isothermal scene neither compiles nor runs the heat

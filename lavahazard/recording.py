@@ -1,4 +1,6 @@
-"""What a run keeps on the raster: thickness at nodes, its running maximum, arrival times, snapshots.
+"""What a run keeps on the raster.
+
+Thickness at nodes, its running maximum, arrival times, snapshots.
 
 The particles are interpolated at the nodes with their own Poly6 kernels
 (:mod:`lavahazard.sph.interpolation`) whenever the driver records: at every step by
@@ -67,7 +69,10 @@ class GridRecorder:
         return out
 
     def window(self, solver):
-        """Node window ``(r_lo, r_hi, c_lo, c_hi)`` that holds every node a particle's kernel reaches."""
+        """Node window ``(r_lo, r_hi, c_lo, c_hi)`` holding every node a particle reaches.
+
+        A particle reaches the nodes within its kernel's support.
+        """
         ta = self.terrain
         n_rows, n_cols = ta.elevation.shape
         if solver.n == 0:

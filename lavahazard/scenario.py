@@ -635,7 +635,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
             lo=0.0,
             lo_open=True,
             hi=1000.0,
-            doc="Implicit integrator: largest move of a particle in one step, in smoothing lengths.",
+            doc="Implicit integrator: largest move of a particle in one step, "
+            "in smoothing lengths.",
         ),
         "solver_tolerance": Key(
             "float",
@@ -643,7 +644,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
             lo=0.0,
             lo_open=True,
             hi=0.1,
-            doc="Implicit integrator: relative residual at which the conjugate-gradient solve stops.",
+            doc="Implicit integrator: relative residual at which the conjugate-gradient "
+            "solve stops.",
         ),
     },
     "output": {

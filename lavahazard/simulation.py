@@ -211,7 +211,9 @@ def simulate(scenario, *, progress: bool = False, grid=None):
     Examples
     --------
     >>> import lavahazard
-    >>> sc = lavahazard.Scenario.default().with_overrides(["run.duration=60", "run.output_times=[]"])
+    >>> sc = lavahazard.Scenario.default().with_overrides(
+    ...     ["run.duration=60", "run.output_times=[]"]
+    ... )
     >>> ds = lavahazard.simulate(sc)
     >>> float(ds.attrs["volume_error"]) < 1e-12
     True
@@ -253,7 +255,10 @@ def simulate(scenario, *, progress: bool = False, grid=None):
 
 
 def _run_loop(solver, recorder, stops, interval, bar, check_interrupt):
-    """Step the solver through the output times, recording as it goes; return the early-stop reason."""
+    """Step the solver through the output times, recording as it goes.
+
+    Return the early-stop reason.
+    """
     stop_reason = None
     recorder.record(0.0, solver)
     last_record = 0.0

@@ -434,7 +434,10 @@ class SPHSolver:
         return ux, uy, gx, gy, mob
 
     def _emission_limit(self):
-        """Longest step that emits at most about one particle per vent (``emit_per_step`` when implicit) (s)."""
+        """Longest step (s) that emits at most about one particle per vent.
+
+        ``emit_per_step`` particles per vent when implicit.
+        """
         q = max((v.rate(self.t) for v in self.emitter.vents), default=0.0)
         k = self.numerics.emit_per_step if self.numerics.integrator == "implicit" else 1
         return k * self.emitter.particle_volume / q if q > 0.0 else math.inf
@@ -457,8 +460,10 @@ class SPHSolver:
             i = i_dif if dt_dif <= dt_adv else i_adv
             which = "diffusive" if dt_dif <= dt_adv else "advective"
             raise SolverError(
-                f"time step collapsed to {dt:.3e} s (floor {self.dt_floor:.3e} s) at t = {self.t:.6g} s: "
-                f"the {which} limit at particle ({self.x[i]:.2f}, {self.y[i]:.2f}) m with thickness "
+                f"time step collapsed to {dt:.3e} s (floor {self.dt_floor:.3e} s) "
+                f"at t = {self.t:.6g} s: "
+                f"the {which} limit at particle ({self.x[i]:.2f}, {self.y[i]:.2f}) m "
+                "with thickness "
                 f"{self.thickness[i]:.3g} m, speed {math.hypot(ux[i], uy[i]):.3g} m/s; "
                 "raise the viscosity or the particle spacing, or set [numerics] min_dt"
             )
@@ -478,8 +483,9 @@ class SPHSolver:
         return dt
 
     def _track_reynolds(self, ux, uy, mob):
-        """Keep the largest reduced Reynolds number of the lubrication law, and where it was;
-        return the share of the volume above :data:`REYNOLDS_ADVISORY` now.
+        """Keep the largest reduced Reynolds number of the lubrication law, and where it was.
+
+        Return the share of the volume above :data:`REYNOLDS_ADVISORY` now.
 
         ``Re* = (h / l) Re = 3 |u| M / (g l)``: the distance a column travels while basal drag
         brings it to its lubrication speed (``|u| M / g``, the drag time ``M / g =
@@ -508,9 +514,11 @@ class SPHSolver:
         return self.reynolds["share_time"] / self.t if self.t > 0.0 else 0.0
 
     def lubrication_attrs(self) -> dict:
-        """Dataset attributes of the lubrication law's range: ``max_reduced_reynolds``,
-        ``inertial_volume_share`` and, when :meth:`reynolds_advisory` has one,
-        ``lubrication_advisory``."""
+        """Dataset attributes of the lubrication law's range.
+
+        ``max_reduced_reynolds``, ``inertial_volume_share`` and, when
+        :meth:`reynolds_advisory` has one, ``lubrication_advisory``.
+        """
         attrs = {
             "max_reduced_reynolds": self.reynolds["max"],
             "inertial_volume_share": self.inertial_share(),
@@ -569,8 +577,10 @@ class SPHSolver:
         c = self.counters.extra
         for _ in range(30):
             ux, uy, hs, info = solve_lagrangian(
-                self.x, self.y, self.volume, self.thickness, self.smoothing, tz, tgx, tgy, mob, self.cells, dt,
-                well_balanced=nm.well_balanced, correct=nm.gradient_correction, tol=nm.solver_tolerance,
+                self.x, self.y, self.volume, self.thickness, self.smoothing,
+                tz, tgx, tgy, mob, self.cells, dt,
+                well_balanced=nm.well_balanced, correct=nm.gradient_correction,
+                tol=nm.solver_tolerance,
             )  # fmt: skip
             c["cg_iterations"] = c.get("cg_iterations", 0) + info["iterations"]
             c["cg_max_residual"] = max(c.get("cg_max_residual", 0.0), info["residual"])
@@ -585,7 +595,8 @@ class SPHSolver:
         sgx, sgy = info["grad"]
         if rejected and dt < self.dt_floor and dt < dt_cap:
             raise SolverError(
-                f"implicit time step collapsed to {dt:.3e} s (floor {self.dt_floor:.3e} s) at t = {self.t:.6g} s: "
+                f"implicit time step collapsed to {dt:.3e} s (floor {self.dt_floor:.3e} s) "
+                f"at t = {self.t:.6g} s: "
                 f"relative height change {change:.3g}, move {move:.3g} smoothing lengths per step; "
                 "raise [numerics] max_height_change or max_displacement, or the particle spacing"
             )
@@ -647,13 +658,18 @@ class SPHSolver:
         from .physics.thermal import cool
 
         cool(
-            self.thickness, self.temperature, dt, lava.density, lava.heat_capacity, lava.ambient_temperature,
-            lava.emissivity, lava.convective_coefficient, lava.ground_conductivity / lava.ground_layer,
+            self.thickness, self.temperature, dt,
+            lava.density, lava.heat_capacity, lava.ambient_temperature,
+            lava.emissivity, lava.convective_coefficient,
+            lava.ground_conductivity / lava.ground_layer,
             self.temperature,
         )  # fmt: skip
 
     def _freeze(self, mob, extra):
-        """Particles colder than the solidus, or arrested by their yield strength, become terrain."""
+        """Freeze particles into terrain.
+
+        Particles colder than the solidus, or arrested by their yield strength, become terrain.
+        """
         fx = self.effects
         frozen = np.zeros(self.n, dtype=np.bool_)
         if fx.cooling:
@@ -698,7 +714,10 @@ class SPHSolver:
 
     # -- a step ------------------------------------------------------------------------
     def prepare(self):
-        """Make the state consistent at the current time (cell list, heights); call before recording."""
+        """Make the state consistent at the current time (cell list, heights).
+
+        Call before recording.
+        """
         self._remove_outside()
         if self.n:
             self._prepare()
@@ -789,7 +808,10 @@ class SPHSolver:
         return extra
 
     def stop_reason(self) -> str | None:
-        """Why the run can end early, or None: no lava left, or all of it at rest, and no vent erupting."""
+        """Why the run can end early, or None.
+
+        No lava left, or all of it at rest, and no vent erupting.
+        """
         if self.emitter.active(self.t):
             return None
         if self.n == 0:

@@ -1,13 +1,13 @@
-"""Vents: point and fissure sources with an effusion rate ``Q(t)``, emitting particles of fixed volume.
+"""Vents: point and fissure sources with an effusion rate ``Q(t)``.
 
-The volume erupted between two times is the exact integral of the piecewise-linear
-``Q(t)``. Each vent keeps what it owes (the backlog, less than one particle volume)
-and emits a particle whenever a whole particle volume is due. A new particle goes to
-the best of a few random candidate points in the vent (Mitchell's best-candidate
-sampling: the candidate farthest from every existing particle), so new particles
-never land on top of each other or of old ones while there is room, and when the
-vent is crowded they fill the largest gaps: the thickness at the vent rises smoothly
-instead of spiking.
+Vents emit particles of fixed volume. The volume erupted between two times is the exact
+integral of the piecewise-linear ``Q(t)``. Each vent keeps what it owes (the backlog,
+less than one particle volume) and emits a particle whenever a whole particle volume is
+due. A new particle goes to the best of a few random candidate points in the vent
+(Mitchell's best-candidate sampling: the candidate farthest from every existing
+particle), so new particles never land on top of each other or of old ones while there
+is room, and when the vent is crowded they fill the largest gaps: the thickness at the
+vent rises smoothly instead of spiking.
 """
 
 from __future__ import annotations
@@ -207,7 +207,10 @@ def lattice_in_cylinder(x, y, radius, spacing):
 
 
 def lattice_in_box(x_min, x_max, y_min, y_max, spacing):
-    """Square-lattice points of the given spacing filling a box, half a spacing from its edges (m)."""
+    """Square-lattice points of the given spacing filling a box (m).
+
+    The outer points lie half a spacing from the box's edges.
+    """
     nx = max(int(round((x_max - x_min) / spacing)), 1)
     ny = max(int(round((y_max - y_min) / spacing)), 1)
     px = x_min + (np.arange(nx) + 0.5) * (x_max - x_min) / nx

@@ -31,7 +31,10 @@ STEFAN_BOLTZMANN = 5.670374419e-8  # W m-2 K-4
 
 @nb.njit(inline="always", **JIT)
 def heat_loss(t, t_ambient, emissivity, convective, ground):
-    """Heat flux out of a column at temperature ``t`` (W m-2); ``ground = k_g / d_g`` (W m-2 K-1)."""
+    """Heat flux out of a column at temperature ``t`` (W m-2).
+
+    ``ground = k_g / d_g`` (W m-2 K-1).
+    """
     return emissivity * STEFAN_BOLTZMANN * (t**4 - t_ambient**4) + (convective + ground) * (
         t - t_ambient
     )

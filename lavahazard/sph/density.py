@@ -31,11 +31,12 @@ def column_thickness(
     x, y, volume, smoothing, cell_start, x_min, y_min, cell_size, n_cx, n_cy, out,
     adapt=False, eta=2.0, l_min=0.0, l_max=np.inf,
 ):  # fmt: skip
-    """SPH thickness ``h_i = sum_j V_j W(r_ij, l_i)`` (m), gathered with each particle's own ``l_i``.
+    """SPH thickness ``h_i = sum_j V_j W(r_ij, l_i)`` (m).
 
-    With ``adapt``, each particle's smoothing length is then updated in place to
-    ``eta sqrt(V_i / h_i)`` clipped to ``[l_min, l_max]`` (lagged by one step: the sum used
-    the old ``l_i``). Only particle ``i`` reads ``l_i`` here, so the update is race-free.
+    It is gathered with each particle's own ``l_i``. With ``adapt``, each particle's
+    smoothing length is then updated in place to ``eta sqrt(V_i / h_i)`` clipped to
+    ``[l_min, l_max]`` (lagged by one step: the sum used the old ``l_i``). Only particle
+    ``i`` reads ``l_i`` here, so the update is race-free.
 
     Parameters
     ----------
@@ -80,7 +81,10 @@ def _smoothing_length(volume, thickness, eta, l_min, l_max):
 
 @nb.njit(**JIT_PARALLEL)
 def adapt_smoothing(volume, thickness, eta, l_min, l_max, out):
-    """Smoothing length from the local spacing, ``l_i = eta sqrt(V_i / h_i)``, clipped to ``[l_min, l_max]`` (m)."""
+    """Smoothing length (m) from the local spacing, ``l_i = eta sqrt(V_i / h_i)``.
+
+    Clipped to ``[l_min, l_max]``.
+    """
     for i in nb.prange(volume.shape[0]):
         out[i] = _smoothing_length(volume[i], thickness[i], eta, l_min, l_max)
     return out

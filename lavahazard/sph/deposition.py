@@ -15,7 +15,9 @@ from .kernels import poly6
 
 @nb.njit(**JIT)
 def deposit_particles(x, y, volume, smoothing, x0, y0, dx, out):
-    """Add the particles' volumes to ``out`` (m of deposit thickness at nodes) and return the touched window.
+    """Add the particles' volumes to ``out`` and return the touched window.
+
+    ``out`` is the deposit thickness at nodes (m).
 
     Parameters
     ----------

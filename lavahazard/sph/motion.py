@@ -235,12 +235,12 @@ def lubrication_velocity(grad_x, grad_y, mobility_at_particle, out_ux, out_uy):
 
 @nb.njit(**JIT)
 def inertial_velocity(grad_x, grad_y, mobility_at_particle, ux, uy, dt, gravity, out_ux, out_uy):
-    """Velocity after ``dt`` of the shallow-water momentum equation with basal drag (effect ``inertia``).
+    """Velocity after ``dt`` of the shallow-water momentum equation (effect ``inertia``).
 
-    ``Du/Dt = -g grad S - (g / M) u``: the drag rate ``g/M`` (s-1; ``3 mu/(rho h^2)`` for a
-    Newtonian lava) makes the steady state the lubrication velocity ``u = -M grad S``. The
-    drag is implicit, ``u' = (u - dt g grad S) / (1 + dt g / M)``, so it is stable for any
-    drag; ``M = 0`` (an arrested Bingham column) gives ``u' = 0``.
+    With basal drag, ``Du/Dt = -g grad S - (g / M) u``: the drag rate ``g/M`` (s-1;
+    ``3 mu/(rho h^2)`` for a Newtonian lava) makes the steady state the lubrication velocity
+    ``u = -M grad S``. The drag is implicit, ``u' = (u - dt g grad S) / (1 + dt g / M)``, so
+    it is stable for any drag; ``M = 0`` (an arrested Bingham column) gives ``u' = 0``.
     """
     for i in range(grad_x.shape[0]):
         m = mobility_at_particle[i]

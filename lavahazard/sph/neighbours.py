@@ -26,11 +26,12 @@ CELL_FRACTION = 0.4
 
 @nb.njit(inline="always", cache=True)
 def cells_within(px, py, reach, x_min, y_min, cell_size, n_cx, n_cy):
-    """Cells that a disc of radius ``reach`` around ``(px, py)`` can touch: ``gx_lo, gx_hi, gy_lo, gy_hi``.
+    """Cells that a disc of radius ``reach`` around ``(px, py)`` can touch.
 
-    The ranges are half-open and cover the disc's bounding box, so they hold every
-    neighbour closer than ``reach``, whatever the cell size. The cells of one row,
-    ``gy * n_cx + gx_lo`` to ``gy * n_cx + gx_hi``, hold one contiguous range of particles.
+    Returns ``gx_lo, gx_hi, gy_lo, gy_hi``. The ranges are half-open and cover the disc's
+    bounding box, so they hold every neighbour closer than ``reach``, whatever the cell
+    size. The cells of one row, ``gy * n_cx + gx_lo`` to ``gy * n_cx + gx_hi``, hold one
+    contiguous range of particles.
     """
     inv = 1.0 / cell_size
     # clamped so that 0 <= lo <= hi <= n: a query beyond the grid gives empty ranges, and
