@@ -118,7 +118,10 @@ LAKE_AT_REST_XFAIL = pytest.mark.xfail(
         "summed with each pair's mean l (best: 1.3e-3 U and a 0.5 % ripple at 10 000 s in one run, "
         "8.3e-3 U in another), a variational (grad-h) Poly6 gradient (particles stack where "
         "Poly6's gradient vanishes: ripple 14-66 %) and Fickian particle shifting (spreads the "
-        "shore: ripple > 70 %)"
+        "shore: ripple > 70 %). Linear stability (benchmarks/lake_at_rest_stability.py): blending l "
+        "from l0 towards the variable lengths, the rest state loses stability at 14 % of the blend "
+        "(modes growing at 2-3e-3 /s); with the heights summed with one l0 it stays stable to 60 %: "
+        "the per-particle gather density is the cause"
     ),
 )
 
