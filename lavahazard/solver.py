@@ -452,7 +452,6 @@ class SPHSolver:
         adv, dif, i_adv, i_dif = step_limits(
             self.smoothing, self.thickness, ux, uy, mob, wave, KINEMATIC_WAVE_FACTOR
         )
-        share = 0.0 if self.effects.inertia else self._track_reynolds(ux, uy, mob)
         dt_adv = nm.c_adv * adv
         dt_dif = nm.c_diff * dif
         dt = min(dt_adv, dt_dif)
@@ -479,7 +478,6 @@ class SPHSolver:
             c.n_diffusive_limited += 1
         else:
             c.n_advective_limited += 1
-        self.reynolds["share_time"] += share * dt
         return dt
 
     def _track_reynolds(self, ux, uy, mob):
@@ -616,9 +614,6 @@ class SPHSolver:
             if dt < dt_cap:
                 c.setdefault("dt_over_explicit_uncapped", []).append(r)
         self._implicit_gradient = (sgx, sgy)
-        if not self.effects.inertia:
-            # the advisory holds for the implicit step's velocities too
-            self.reynolds["share_time"] += self._track_reynolds(ux, uy, mob) * dt
         return ux, uy, mob, dt
 
     def _near_active_vent(self):
@@ -746,6 +741,9 @@ class SPHSolver:
                 raise SolverError(f"non-finite velocity at t = {self.t:.6g} s ({self.n} particles)")
             if nm.integrator != "implicit":
                 dt = self._choose_dt(ux, uy, mob, dt_cap)
+            if not fx.inertia:
+                # the lubrication law's range, for either integrator (the advisory)
+                self.reynolds["share_time"] += self._track_reynolds(ux, uy, mob) * dt
             if fx.inertia:
                 ux, uy = inertial_velocity(
                     gx,
