@@ -644,8 +644,26 @@ SCHEMA: dict[str, dict[str, Key]] = {
             lo=0.0,
             lo_open=True,
             hi=0.1,
-            doc="Implicit integrator: relative residual at which the conjugate-gradient "
-            "solve stops.",
+            doc="Implicit integrator: relative residual at which the linear (particles) or "
+            "Newton (grid) solve stops.",
+        ),
+        "implicit_solve": Key(
+            "str",
+            default="grid",
+            choices=("grid", "particles"),
+            doc="Implicit integrator: where the heights are solved: on a background grid of "
+            "cells one particle spacing wide (two-stage L-stable SDIRK, Newton; the particles "
+            "move with the volume that crossed each face), or on the particles (linearised "
+            "backward Euler over the neighbour graph, the first version).",
+        ),
+        "implicit_tolerance": Key(
+            "float",
+            default=0.02,
+            lo=0.0,
+            lo_open=True,
+            hi=1.0,
+            doc="Implicit integrator, grid solve: largest local error of a step, relative to "
+            "the largest thickness (the accuracy controller that picks the step).",
         ),
     },
     "output": {
@@ -1000,8 +1018,12 @@ class NumericsSection:
     min_dt, max_dt : float or None
         Bounds of the time step (s); ``None`` for no bound.
     max_height_change, max_displacement, solver_tolerance : float
-        Implicit integrator: accuracy controller bounds (relative height change; move in
-        smoothing lengths) and the conjugate-gradient tolerance.
+        Implicit integrator: accuracy controller bounds of the particle solve (relative height
+        change; move in smoothing lengths) and the linear or Newton solve's tolerance.
+    implicit_solve : str
+        ``"grid"`` or ``"particles"``: where the implicit integrator solves the heights.
+    implicit_tolerance : float
+        Implicit integrator, grid solve: the local error bound of the step controller.
     """
 
     particle_spacing: float | None = None
@@ -1023,6 +1045,8 @@ class NumericsSection:
     max_height_change: float = 0.25
     max_displacement: float = 4.0
     solver_tolerance: float = 1.0e-8
+    implicit_solve: str = "grid"
+    implicit_tolerance: float = 0.02
 
 
 @dataclass(frozen=True)

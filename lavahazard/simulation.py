@@ -143,6 +143,8 @@ def build_solver(scenario, grid=None):
         max_height_change=nm.max_height_change,
         max_displacement=nm.max_displacement,
         solver_tolerance=nm.solver_tolerance,
+        implicit_solve=nm.implicit_solve,
+        implicit_tolerance=nm.implicit_tolerance,
     )
     lava_keys = {f.name for f in dataclasses.fields(LavaProperties)} - {"gravity"}
     lava = LavaProperties(

@@ -138,9 +138,15 @@ class Numerics:
     max_displacement : float
         Implicit integrator: largest move of a particle in one step, in smoothing lengths.
     solver_tolerance : float
-        Implicit integrator: relative residual of the conjugate-gradient solve.
+        Implicit integrator: relative residual of the linear (particles) or Newton (grid) solve.
+    implicit_solve : {"grid", "particles"}
+        Implicit integrator: solve the heights on a background grid
+        (:mod:`lavahazard.lubrication_grid`) or on the particles (:mod:`lavahazard.sph.implicit`).
+    implicit_tolerance : float
+        Implicit integrator, grid solve: largest local error of a step relative to the largest
+        thickness.
     emit_per_step : int
-        Implicit integrator: particles a vent may emit in one step.
+        Implicit integrator, particle solve: particles a vent may emit in one step.
     cell_margin : float
         ``l`` may grow by this fraction of the largest ``l`` in one step.
     min_separation : float
@@ -166,6 +172,8 @@ class Numerics:
     max_height_change: float = 0.25
     max_displacement: float = 4.0
     solver_tolerance: float = 1e-8
+    implicit_solve: str = "grid"
+    implicit_tolerance: float = 0.02
     emit_per_step: int = 64
     cell_margin: float = 0.1
     min_separation: float = 0.45
@@ -205,6 +213,18 @@ class StepCounters:
 #: vent's emission noise; a watery or fast-fed flow exceeds it over much of its volume.
 REYNOLDS_ADVISORY = 1.0
 REYNOLDS_ADVISORY_SHARE = 0.05
+
+# The grid implicit step (``implicit_solve = "grid"``): the first trial step in explicit
+# diffusive limits, the most a step may grow over the last, the fewest cells of window around
+# the lava, the share of the largest height that counts as lava reaching the window's edge, and
+# the points (with a fixed seed) that spread a vent's supply over its area.
+GRID_FIRST_STEP = 10.0
+GRID_MAX_GROWTH = 3.0
+GRID_MIN_MARGIN = 4
+GRID_EDGE_FRACTION = 1e-6
+GRID_SUPPLY_POINTS = 256
+GRID_SUPPLY_SEED = 0
+GRID_NEWTON_ACCEPT = 1.0e3  # a stage is converged at this many times solver_tolerance
 
 _BASE_FIELDS = ("x", "y", "volume", "thickness", "smoothing", "ux", "uy")
 
@@ -438,8 +458,11 @@ class SPHSolver:
 
         ``emit_per_step`` particles per vent when implicit.
         """
+        nm = self.numerics
+        if nm.integrator == "implicit" and nm.implicit_solve == "grid":
+            return math.inf  # the grid solve feeds the vents' supply in; new particles follow it
         q = max((v.rate(self.t) for v in self.emitter.vents), default=0.0)
-        k = self.numerics.emit_per_step if self.numerics.integrator == "implicit" else 1
+        k = nm.emit_per_step if nm.integrator == "implicit" else 1
         return k * self.emitter.particle_volume / q if q > 0.0 else math.inf
 
     def _choose_dt(self, ux, uy, mob, dt_cap):
@@ -603,7 +626,97 @@ class SPHSolver:
         if dt >= dt_cap and not rejected:
             # a step cut short by an output time says nothing about the next one
             self._dt_next = max(self._dt_next, dt_trial)
+        self._count_implicit_step(dt, dt_cap, explicit)
+        self._implicit_gradient = (sgx, sgy)
+        return ux, uy, mob, dt
+
+    def _implicit_grid(self, dt_cap):
+        """The implicit step with the heights solved on a background grid.
+
+        The particles are deposited on cells one particle spacing wide (cloud-in-cell), the
+        lubrication equation is advanced there by two-stage L-stable SDIRK with the vents' supply
+        (:func:`lavahazard.lubrication_grid.advance`), and the particles move by the volume that
+        crossed each face. The step is the longest whose local error estimate stays below
+        ``implicit_tolerance`` of the largest thickness. Returns ``(ux, uy, mob, dt)`` with ``u``
+        the step's mean velocity (displacement over ``dt``).
+        """
+        from .lubrication_grid import LubricationGrid, advance, deposit, fill_dry, transport
+
+        nm, lava = self.numerics, self.lava
+        n = self.n
+        terrain = self._sample(self.x, self.y)
+        _, _, mob = self._surface(self.x, self.y, self.thickness, terrain)
+        if nm.max_dt is not None:
+            dt_cap = min(dt_cap, nm.max_dt)
+        diff = mob * self.thickness
+        explicit = (
+            float(np.min(self.smoothing**2 / np.where(diff > 0.0, diff, np.inf))) if n else math.inf
+        )
+        first = GRID_FIRST_STEP * explicit if math.isfinite(explicit) else dt_cap
+        dt_trial = getattr(self, "_dt_next", None) or first
+        dt = min(dt_cap, dt_trial)
+        cell = nm.particle_spacing
+        # each particle's mobility coefficient c = M / h^2 (K = c h^3), volume-weighted per cell
+        coef_p = mob / self.thickness**2
+        default_coef = lava.density * lava.gravity / (3.0 * lava.viscosity)
+        margin = getattr(self, "_grid_margin", GRID_MIN_MARGIN)
+        c = self.counters.extra
+        rejected = False
+        for _ in range(40):
+            win, sink, bed = self._grid_window(cell, margin)
+            shape = (win.n_rows, win.n_cols)
+            args = (win.x0, win.y0, cell, win.n_rows, win.n_cols)
+            h0 = deposit(self.x, self.y, self.volume / cell**2, *args, np.zeros(shape))
+            vc = deposit(self.x, self.y, self.volume * coef_p, *args, np.zeros(shape))
+            vv = deposit(self.x, self.y, self.volume, *args, np.zeros(shape))
+            wet = vv > 0.0
+            coef = fill_dry(vc / np.where(wet, vv, 1.0), wet, default_coef, margin)
+            supply = self._vent_supply(win, self.t, self.t + dt) / dt
+            op = LubricationGrid(win, bed, coef, supply, sink)
+            res = advance(op, h0.ravel(), dt, tol=nm.solver_tolerance)
+            c["cg_iterations"] = c.get("cg_iterations", 0) + res.iterations
+            c["cg_max_residual"] = max(c.get("cg_max_residual", 0.0), res.residual)
+            if self._grid_reaches_edge(res.h_end, sink) and margin < max(shape):
+                margin *= 2  # the lava reached the window's edge: a wider window, same step
+                continue
+            # a stage whose Newton iteration did not converge (the second stage's right-hand
+            # side can be negative where the first drained a cell: the step is too long for a
+            # second-order step to stay positive there) is rejected like an inaccurate one
+            converged = res.residual <= GRID_NEWTON_ACCEPT * nm.solver_tolerance
+            ratio = res.error / nm.implicit_tolerance if converged else 4.0
+            if ratio <= 1.0 or dt <= self.dt_floor:
+                break
+            c["rejected_steps"] = c.get("rejected_steps", 0) + 1
+            rejected = True
+            dt *= min(max(0.9 / math.sqrt(ratio), 0.1), 0.9)
+        if rejected and dt < self.dt_floor and dt < dt_cap:
+            raise SolverError(
+                f"implicit time step collapsed to {dt:.3e} s (floor {self.dt_floor:.3e} s) "
+                f"at t = {self.t:.6g} s: local error {res.error:.3g} of the largest thickness "
+                f"(bound {nm.implicit_tolerance:g}); raise [numerics] implicit_tolerance, or the "
+                "particle spacing"
+            )
+        h_start, h_end = h0.ravel(), res.h_end.ravel()
+        new_x, new_y = transport(op, self.x, self.y, res.moved, h_start, h_end)
+        dxp, dyp = new_x - self.x, new_y - self.y
+        # the window for the next step: wide enough for this step's moves, twice over
+        reach = float(np.max(np.hypot(dxp, dyp), initial=0.0)) / cell
+        self._grid_margin = max(GRID_MIN_MARGIN, int(math.ceil(2.0 * reach)) + 2)
+        self._grid_last = (op, res.moved, h_start, h_end)
+        # second-order local error ~ dt^2: next step from how close this one came to the bound
+        self._dt_next = dt * min(max(0.9 / math.sqrt(max(ratio, 1e-12)), 0.2), GRID_MAX_GROWTH)
+        if dt >= dt_cap and not rejected:
+            self._dt_next = max(self._dt_next, dt_trial)
+        self._count_implicit_step(dt, dt_cap, explicit)
+        ux, uy = dxp / dt, dyp / dt
+        safe = np.where(mob > 0.0, mob, np.inf)
+        self._implicit_gradient = (-ux / safe, -uy / safe)
+        return ux, uy, mob, dt
+
+    def _count_implicit_step(self, dt, dt_cap, explicit):
+        """Counters of an implicit step: steps, capped steps, the step over the explicit limit."""
         cnt = self.counters
+        c = cnt.extra
         if dt >= dt_cap:
             cnt.n_capped += 1
         c["implicit_steps"] = c.get("implicit_steps", 0) + 1
@@ -613,8 +726,67 @@ class SPHSolver:
             c["dt_over_explicit_min"] = min(c.get("dt_over_explicit_min", math.inf), r)
             if dt < dt_cap:
                 c.setdefault("dt_over_explicit_uncapped", []).append(r)
-        self._implicit_gradient = (sgx, sgy)
-        return ux, uy, mob, dt
+
+    def _grid_window(self, cell, margin):
+        """Cells (of side ``cell``, on a lattice anchored at the terrain's origin) around the lava.
+
+        The bounding box of the particles and the active vents, padded by ``margin`` cells and
+        clipped to one ring beyond the raster. Returns ``(grid, sink, bed)``: cells beyond the
+        raster or nearest a closed (nodata, sea) node are sinks.
+        """
+        from .lubrication_grid import CellGrid
+
+        ta = self.terrain
+        xs, ys = [self.x], [self.y]
+        for v in self.emitter.vents:
+            if v.erupts_after(self.t):
+                x_lo, x_hi, y_lo, y_hi = v.reach()
+                xs.append(np.array([x_lo, x_hi]))
+                ys.append(np.array([y_lo, y_hi]))
+        xa, ya = np.concatenate(xs), np.concatenate(ys)
+        n_rows_t, n_cols_t = ta.elevation.shape
+        width, height = (n_cols_t - 1) * ta.dx, (n_rows_t - 1) * ta.dx
+        last_c = int(math.ceil(width / cell))  # cells 0 .. last_c - 1 cover the raster
+        last_r = int(math.ceil(height / cell))
+        c0 = max(int(math.floor((xa.min() - ta.x0) / cell)) - margin, -1)
+        c1 = min(int(math.floor((xa.max() - ta.x0) / cell)) + margin + 1, last_c + 1)
+        r0 = max(int(math.floor((ya.min() - ta.y0) / cell)) - margin, -1)
+        r1 = min(int(math.floor((ya.max() - ta.y0) / cell)) + margin + 1, last_r + 1)
+        grid = CellGrid(ta.x0 + c0 * cell, ta.y0 + r0 * cell, cell, r1 - r0, c1 - c0)
+        cx, cy = grid.centres
+        xx, yy = np.meshgrid(cx, cy)
+        bed = self._sample(xx.ravel(), yy.ravel())[0].reshape(xx.shape)
+        sink = outside_mask(
+            xx.ravel(), yy.ravel(), ta.closed, ta.x0, ta.y0, ta.dx,
+            np.empty(xx.size, dtype=np.bool_),
+        ).reshape(xx.shape)  # fmt: skip
+        return grid, sink, bed
+
+    def _grid_reaches_edge(self, h, sink):
+        """True if lava stands in the window's outermost ring where that ring is not a sink."""
+        ring = np.zeros(h.shape, dtype=bool)
+        ring[0, :] = ring[-1, :] = ring[:, 0] = ring[:, -1] = True
+        ring &= ~sink
+        return bool(np.any(h[ring] > GRID_EDGE_FRACTION * max(float(h.max()), 1e-30)))
+
+    def _vent_supply(self, win, t0, t1):
+        """Volume (m) per cell the vents erupt between ``t0`` and ``t1``, as a thickness.
+
+        Each vent's exact volume is spread over a fixed set of points uniform in its area
+        (cloud-in-cell).
+        """
+        from .lubrication_grid import deposit
+
+        out = np.zeros((win.n_rows, win.n_cols))
+        rng = np.random.default_rng(GRID_SUPPLY_SEED)
+        for v in self.emitter.vents:
+            dv = v.volume_between(t0, t1)
+            if dv <= 0.0:
+                continue
+            px, py = v.sample(rng, GRID_SUPPLY_POINTS)
+            w = np.full(px.size, dv / (px.size * win.dx**2))
+            deposit(px, py, w, win.x0, win.y0, win.dx, win.n_rows, win.n_cols, out)
+        return out
 
     def _near_active_vent(self):
         """True for particles within one smoothing length of an erupting vent's area."""
@@ -733,7 +905,8 @@ class SPHSolver:
         dt = min(dt_cap, self._emission_limit())
         if self.n:
             if nm.integrator == "implicit":
-                ux, uy, mob, dt = self._implicit(dt_cap)
+                step = self._implicit_grid if nm.implicit_solve == "grid" else self._implicit
+                ux, uy, mob, dt = step(dt_cap)
                 gx, gy = self._implicit_gradient
             else:
                 ux, uy, gx, gy, mob = self._lubrication(self.x, self.y, self.thickness)
@@ -789,6 +962,8 @@ class SPHSolver:
         else:
             self.counters.n_steps += 1
         new_x, new_y = self.emitter.emit(self.t, self.t + dt, self.x, self.y)
+        if new_x.size and getattr(self, "_grid_last", None) is not None:
+            new_x, new_y = self._follow_supply(new_x, new_y)
         if new_x.size:
             self._add(new_x, new_y, np.full(new_x.size, self.emitter.particle_volume))
             self.emitted_volume += new_x.size * self.emitter.particle_volume
@@ -796,6 +971,20 @@ class SPHSolver:
         self.t += dt
         self.prepare()
         return dt
+
+    def _follow_supply(self, x, y):
+        """Move particles emitted during a grid implicit step as the supply they carry moved.
+
+        Lava erupted at a time uniform in the step travelled for the rest of it: each new
+        particle moves by a uniform random fraction of the step's displacement at its vent point.
+        """
+        from .lubrication_grid import transport
+
+        op, moved, h_start, h_end = self._grid_last
+        self._grid_last = None
+        to_x, to_y = transport(op, x, y, moved, h_start, h_end)
+        f = self.emitter.rng.random(x.size)
+        return x + f * (to_x - x), y + f * (to_y - y)
 
     def _prepare_predicted(self, extra):
         """Heights at the predicted positions, without adapting ``l`` (kept for the corrector)."""

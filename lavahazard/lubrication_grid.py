@@ -1,0 +1,383 @@
+"""The lubrication equation on a background grid: the height solve of the grid implicit step.
+
+The thin-layer (Stokes-limit) equation the particles obey is a nonlinear diffusion,
+
+``dh/dt = div(K(h) grad S) + q``,  ``K = rho g h^3 / (3 mu)``,  ``S = b + h``,
+
+with ``q`` the vents' supply (m s-1). On a grid of square cells it is discretised with two-point
+fluxes: across the face between cells ``L`` and ``R`` the volume flux per unit width is
+``K_f (S_L - S_R) / dx`` with ``K_f = rho g (h_L^3 + h_R^3) / (6 mu_f)``, the mean of the two
+cells' mobilities, so a dry cell beside a wet one is wetted and a front advances by as many cells
+in a step as the physics asks. Each implicit stage is solved by Newton's method on the full
+nonlinearity (the mobility at the new time level), so the step is bounded by accuracy only.
+
+The grid carries nothing between steps: the particles are deposited on it at the start of a step
+(cloud-in-cell), the heights are advanced there, and the particles move with the velocities of the
+solved surface, ``u = -rho g h_f^2 / (3 mu_f) grad S`` at the faces (``q / h`` with the face's mean
+height), interpolated to the particles. Mass stays in the particles.
+
+References
+----------
+Alexander, R. (1977). Diagonally implicit Runge-Kutta methods for stiff O.D.E.'s. SIAM J. Numer.
+Anal. 14, 1006-1021. https://doi.org/10.1137/0714068
+Huppert, H. E. (1982). The propagation of two-dimensional and axisymmetric viscous gravity
+currents over a rigid horizontal surface. J. Fluid Mech. 121, 43-58.
+https://doi.org/10.1017/S0022112082001797
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ._jit import JIT
+
+# Alexander's two-stage, L-stable, second-order SDIRK: both stages implicit, no explicit
+# evaluation of the stiff operator (whose value on freshly deposited, noisy heights is large).
+SDIRK_GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
+
+# Passes of a 3 x 3 box filter over the error estimate before its norm is taken: the particles'
+# disorder puts short-wave noise into every deposit, whose (correct, fast) relaxation within a
+# step is not an error of the flow; local sums over a few cells cancel it.
+ERROR_SMOOTHING_PASSES = 3
+
+
+@dataclass
+class CellGrid:
+    """A window of square cells, ``n_rows x n_cols`` of side ``dx`` (m), lower-left corner ``x0, y0``."""
+
+    x0: float
+    y0: float
+    dx: float
+    n_rows: int
+    n_cols: int
+
+    @property
+    def centres(self):
+        """Cell-centre coordinates (m), shapes (n_cols,) and (n_rows,)."""
+        return (
+            self.x0 + (np.arange(self.n_cols) + 0.5) * self.dx,
+            self.y0 + (np.arange(self.n_rows) + 0.5) * self.dx,
+        )
+
+
+@nb.njit(**JIT)
+def deposit(x, y, weight, x0, y0, dx, n_rows, n_cols, out):
+    """Cloud-in-cell sum of ``weight`` onto cell centres (bilinear weights), added into ``out``.
+
+    Weight that would land outside the window is folded onto its edge cells, so the sum of
+    ``out`` gains exactly ``sum(weight)``.
+    """
+    for p in range(x.shape[0]):
+        fx = (x[p] - x0) / dx - 0.5
+        fy = (y[p] - y0) / dx - 0.5
+        i0 = int(math.floor(fx))
+        j0 = int(math.floor(fy))
+        ax = fx - i0
+        ay = fy - j0
+        for dj in range(2):
+            j = min(max(j0 + dj, 0), n_rows - 1)
+            wy = ay if dj else 1.0 - ay
+            for di in range(2):
+                i = min(max(i0 + di, 0), n_cols - 1)
+                wx = ax if di else 1.0 - ax
+                out[j, i] += weight[p] * wx * wy
+    return out
+
+
+class LubricationGrid:
+    """The discrete operator ``F(h) = div(K(h) grad(b + h)) + q`` on a :class:`CellGrid`.
+
+    Parameters
+    ----------
+    grid : CellGrid
+    bed : ndarray of float, shape (n_rows, n_cols)
+        Terrain elevation at the cell centres (m).
+    coefficient : ndarray of float, shape (n_rows, n_cols)
+        ``rho g / (3 mu)`` per cell (m-1 s-1); the face value is the mean of its two cells.
+    supply : ndarray of float, shape (n_rows, n_cols)
+        Vent supply ``q`` (m s-1).
+    sink : ndarray of bool, shape (n_rows, n_cols), optional
+        Cells where lava leaves the domain (the sea, beyond the raster): held dry (``h = 0``),
+        so what flows into them is outflow.
+    """
+
+    def __init__(self, grid, bed, coefficient, supply, sink=None):
+        self.grid = grid
+        self.bed = bed
+        self.supply = supply
+        nr, nc = grid.n_rows, grid.n_cols
+        self.shape = (nr, nc)
+        idx = np.arange(nr * nc).reshape(nr, nc)
+        # faces as (left/lower cell, right/upper cell) index pairs
+        self.left = np.concatenate([idx[:, :-1].ravel(), idx[:-1, :].ravel()])
+        self.right = np.concatenate([idx[:, 1:].ravel(), idx[1:, :].ravel()])
+        self.n_x_faces = nr * (nc - 1)
+        self.c = coefficient.ravel()
+        self.sink = np.zeros(nr * nc, dtype=bool) if sink is None else sink.ravel()
+        self.b = bed.ravel()
+        self.q = supply.ravel()
+        self.inv_dx2 = 1.0 / grid.dx**2
+
+    def fluxes(self, h):
+        """Face mobility ``K_f`` and the flux ``K_f (S_L - S_R)`` (m3 s-1 per m of face, times dx).
+
+        ``K_f = (K_L + K_R) / 2``, ``K = c h^3`` each cell's own mobility.
+        """
+        hl, hr = h[self.left], h[self.right]
+        kf = 0.5 * (self.c[self.left] * hl**3 + self.c[self.right] * hr**3)
+        s = self.b + h
+        return kf, kf * (s[self.left] - s[self.right])
+
+    def rate(self, h):
+        """``F(h)`` (m s-1), flattened."""
+        _, f = self.fluxes(h)
+        out = self.q.copy()
+        np.subtract.at(out, self.left, f * self.inv_dx2)
+        np.add.at(out, self.right, f * self.inv_dx2)
+        return out
+
+    def jacobian(self, h):
+        """``dF/dh`` as a sparse matrix."""
+        n = h.size
+        hl, hr = h[self.left], h[self.right]
+        s = self.b + h
+        ds = s[self.left] - s[self.right]
+        kf = 0.5 * (self.c[self.left] * hl**3 + self.c[self.right] * hr**3)
+        dk_l = 1.5 * self.c[self.left] * hl**2
+        dk_r = 1.5 * self.c[self.right] * hr**2
+        # flux f = kf ds leaves L and enters R: dF_L = -df/dx2, dF_R = +df/dx2
+        df_dl = dk_l * ds + kf
+        df_dr = dk_r * ds - kf
+        w = self.inv_dx2
+        rows = np.concatenate([self.left, self.left, self.right, self.right])
+        cols = np.concatenate([self.left, self.right, self.left, self.right])
+        vals = np.concatenate([-df_dl * w, -df_dr * w, df_dl * w, df_dr * w])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+
+    def newton_matrix(self, h, a_dt):
+        """``I - a_dt dF/dh`` at ``h`` (CSC), with the sinks' rows the identity (``h = 0`` there)."""
+        keep = (~self.sink).astype(float)
+        eye = sp.identity(h.size, format="csr")
+        return (sp.diags(keep) @ (eye - a_dt * self.jacobian(h)) + sp.diags(1.0 - keep)).tocsc()
+
+    def solve_stage(self, h_start, rhs, a_dt, tol=1e-10, max_iter=60):
+        """Newton's method on ``h - a_dt F(h) = rhs``, from ``h_start``; heights kept >= 0.
+
+        Returns ``(h, info)`` with the iterations and the final relative residual.
+        """
+        keep = (~self.sink).astype(float)
+        rhs = rhs * keep
+        h = np.maximum(h_start, 0.0) * keep
+        scale = max(float(np.abs(rhs).max()), 1e-30)
+
+        def residual(hh):
+            return keep * (hh - a_dt * self.rate(hh) - rhs) + (1.0 - keep) * hh
+
+        res = residual(h)
+        norm = float(np.abs(res).max()) / scale
+        it = 0
+        for it in range(1, max_iter + 1):
+            if norm < tol:
+                it -= 1
+                break
+            dh = spla.spsolve(self.newton_matrix(h, a_dt), -res)
+            step = 1.0
+            for _ in range(12):
+                h_new = np.maximum(h + step * dh, 0.0)
+                res_new = residual(h_new)
+                norm_new = float(np.abs(res_new).max()) / scale
+                if norm_new < norm or step < 1e-3:
+                    break
+                step *= 0.5
+            h, res, norm = h_new, res_new, norm_new
+        return h, {"iterations": it, "residual": norm}
+
+
+def face_fields(op, values):
+    """A per-face array (flattened, :class:`LubricationGrid` order) on the staggered layout.
+
+    Returns ``(on_x_faces, on_y_faces)`` of shapes (n_rows, n_cols + 1) and (n_rows + 1, n_cols),
+    zero on the window's edge faces.
+    """
+    nr, nc = op.shape
+    fx = np.zeros((nr, nc + 1))
+    fy = np.zeros((nr + 1, nc))
+    fx[:, 1:-1] = values[: op.n_x_faces].reshape(nr, nc - 1)
+    fy[1:-1, :] = values[op.n_x_faces :].reshape(nr - 1, nc)
+    return fx, fy
+
+
+def transport(op, x, y, flux_time_integral, h_start, h_end, max_move=0.5):
+    """Move points with the lava from ``h_start`` to ``h_end`` through the faces' volumes.
+
+    The step's face volumes ``Phi = int f dt / dx`` (m2, per unit face length) take ``h_start``
+    to ``h_end`` (``h_end = h_start - div Phi``). Along the straight path
+    ``h(s) = (1 - s) h_start + s h_end``, ``s`` from 0 to 1, the same ``Phi`` is carried by the
+    velocity ``v(s) = Phi / h(s)``, which conserves the lava exactly (``dh/ds + div(h v) = 0``):
+    the particles follow ``dx/ds = v(s, x)`` (midpoint rule, sub-steps of at most ``max_move``
+    cells). This is Moser's construction of a mass-preserving map between two densities, and it
+    holds for any step length, unlike moving by ``dt`` times a velocity.
+
+    ``v`` is taken per cell, ``(Phi_west + Phi_east) / (2 h)`` and likewise north-south, and
+    gathered to a particle with the cloud-in-cell weights of :func:`deposit`: the transpose of
+    the deposit, so the particles' volume-weighted displacement equals the first moment of the
+    volume that crossed the faces. (Interpolating face values to the particle instead misses the
+    volume a front cell passes on to the next one, and the front lags a little every step.)
+
+    Returns the new positions ``(x, y)`` (m).
+    """
+    nr, nc = op.shape
+    fx, fy = face_fields(op, flux_time_integral / op.grid.dx)
+    cell_x = 0.5 * (fx[:, :-1] + fx[:, 1:])
+    cell_y = 0.5 * (fy[:-1, :] + fy[1:, :])
+    g = op.grid
+    return _moser_paths(
+        x, y, cell_x, cell_y, h_start.reshape(nr, nc), h_end.reshape(nr, nc),
+        g.x0, g.y0, g.dx, max_move,
+    )  # fmt: skip
+
+
+@nb.njit(**JIT)
+def _moser_velocity(xp, yp, s, px, py, a, b, x0, y0, dx):
+    """Cloud-in-cell gather of the cell velocities ``(px, py) / ((1 - s) a + s b)``."""
+    n_rows, n_cols = a.shape
+    fx = (xp - x0) / dx - 0.5
+    fy = (yp - y0) / dx - 0.5
+    i0 = int(math.floor(fx))
+    j0 = int(math.floor(fy))
+    ax = fx - i0
+    ay = fy - j0
+    vx = 0.0
+    vy = 0.0
+    for dj in range(2):
+        j = min(max(j0 + dj, 0), n_rows - 1)
+        wy = ay if dj else 1.0 - ay
+        for di in range(2):
+            i = min(max(i0 + di, 0), n_cols - 1)
+            wx = ax if di else 1.0 - ax
+            h = (1.0 - s) * a[j, i] + s * b[j, i]
+            if h > 0.0:
+                vx += wx * wy * px[j, i] / h
+                vy += wx * wy * py[j, i] / h
+    return vx, vy
+
+
+@nb.njit(**JIT)
+def _moser_paths(x, y, px, py, a, b, x0, y0, dx, max_move):
+    n = x.shape[0]
+    out_x = x.copy()
+    out_y = y.copy()
+    for k in range(n):
+        xp = x[k]
+        yp = y[k]
+        s = 0.0
+        for _ in range(100000):
+            if s >= 1.0:
+                break
+            vx, vy = _moser_velocity(xp, yp, s, px, py, a, b, x0, y0, dx)
+            speed = math.sqrt(vx * vx + vy * vy)
+            ds = 1.0 - s
+            if speed * ds > max_move * dx:
+                ds = max_move * dx / speed
+            vx, vy = _moser_velocity(
+                xp + 0.5 * ds * vx, yp + 0.5 * ds * vy, s + 0.5 * ds, px, py, a, b, x0, y0, dx
+            )  # midpoint rule
+            xp += ds * vx
+            yp += ds * vy
+            s += ds
+        out_x[k] = xp
+        out_y[k] = yp
+    return out_x, out_y
+
+
+@dataclass
+class StageResult:
+    """What one grid implicit step computed.
+
+    Attributes
+    ----------
+    h_end : ndarray of float, shape (n_rows, n_cols)
+        Heights at the end of the step (m).
+    moved : ndarray of float
+        ``int f dt`` per face over the step (:meth:`LubricationGrid.fluxes` order), for
+        :func:`transport`.
+    error : float
+        Local error estimate: ``sum |e|`` over ``sum h_2``, the share of the lava's volume the
+        step may have misplaced, with ``e = (I - gamma dt J)^-1 dt (1 - gamma) (F_1 - F_2)``.
+    iterations : int
+        Newton iterations of both stages.
+    residual : float
+        The larger final relative residual of the two stages.
+    """
+
+    h_end: np.ndarray
+    moved: np.ndarray
+    error: float
+    iterations: int
+    residual: float
+
+
+def advance(op, h_start, dt, tol=1e-8):
+    """One step of Alexander's L-stable SDIRK2 on ``dh/dt = F(h)`` from ``h_start`` (flattened).
+
+    ``h_1 = h_0 + gamma dt F(h_1)``, ``h_2 = h_0 + dt ((1 - gamma) F(h_1) + gamma F(h_2))``; the
+    volume that crossed each face is ``dt ((1 - gamma) f(h_1) + gamma f(h_2))``, so the face
+    displacements move the lava as the heights did. The error estimate is the difference from the
+    first-order ``h_0 + dt F(h_2)``, ``dt (1 - gamma) (F(h_1) - F(h_2))``.
+    """
+    g = SDIRK_GAMMA
+    h1, i1 = op.solve_stage(h_start, h_start, g * dt, tol=tol)
+    f1_rate = (h1 - h_start) / (g * dt)
+    rhs = h_start + dt * (1.0 - g) * f1_rate
+    guess = np.maximum(h1 + (1.0 - g) / g * (h1 - h_start), 0.0)
+    h2, i2 = op.solve_stage(guess, rhs, g * dt, tol=tol)
+    f2_rate = (h2 - rhs) / (g * dt)
+    _, flux1 = op.fluxes(h1)
+    _, flux2 = op.fluxes(h2)
+    moved = dt * ((1.0 - g) * flux1 + g * flux2)
+    keep = ~op.sink
+    # Shampine's filter: the raw estimate also holds the stiff, short-wave part of the heights
+    # (particle noise in the deposit) that the L-stable stages damp correctly in one step; the
+    # solve with I - gamma dt J removes it and leaves the error of the resolved flow.
+    raw = np.where(keep, dt * (1.0 - g) * (f1_rate - f2_rate), 0.0)
+    filtered = spla.spsolve(op.newton_matrix(h2, g * dt), raw).reshape(op.shape)
+    for _ in range(ERROR_SMOOTHING_PASSES):
+        filtered = _box_sum(filtered) / 9.0
+    err = float(np.sum(np.abs(filtered))) / max(float(np.sum(h2[keep])), 1e-30)
+    return StageResult(
+        h2.reshape(op.shape), moved, err, i1["iterations"] + i2["iterations"],
+        max(i1["residual"], i2["residual"]),
+    )  # fmt: skip
+
+
+def fill_dry(values, wet, default, rings):
+    """Extend a per-cell field from the wet cells into the dry ones, ring by ring.
+
+    Each of ``rings`` passes gives a dry cell beside wet (or already filled) cells the mean of
+    their values; cells still unreached get ``default``. Used for the mobility coefficient of
+    cells the lava may enter within a step (the front's own, not the eruption's).
+    """
+    v = np.where(wet, values, 0.0)
+    known = wet.copy()
+    for _ in range(rings):
+        if known.all():
+            break
+        total = _box_sum(v * known)
+        count = _box_sum(known.astype(float))
+        new = ~known & (count > 0.5)  # counts are whole numbers: exact sums, no round-off
+        v = np.where(new, total / np.where(new, count, 1.0), v)
+        known |= new
+    return np.where(known, v, default)
+
+
+def _box_sum(a):
+    """Sum over each cell's 3 x 3 neighbourhood (the window's edge padded with zeros)."""
+    p = np.pad(a, 1)
+    nr, nc = a.shape
+    return sum(p[j : j + nr, i : i + nc] for j in range(3) for i in range(3))
