@@ -20,6 +20,8 @@ References
 ----------
 Alexander, R. (1977). Diagonally implicit Runge-Kutta methods for stiff O.D.E.'s. SIAM J. Numer.
 Anal. 14, 1006-1021. https://doi.org/10.1137/0714068
+Qi, L. and Sun, J. (1993). A nonsmooth version of Newton's method. Math. Program. 58, 353-367.
+https://doi.org/10.1007/BF01581275
 Huppert, H. E. (1982). The propagation of two-dimensional and axisymmetric viscous gravity
 currents over a rigid horizontal surface. J. Fluid Mech. 121, 43-58.
 https://doi.org/10.1017/S0022112082001797
@@ -45,6 +47,10 @@ SDIRK_GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 # disorder puts short-wave noise into every deposit, whose (correct, fast) relaxation within a
 # step is not an error of the flow; local sums over a few cells cancel it.
 ERROR_SMOOTHING_PASSES = 3
+
+# Share of the volume the second SDIRK stage may ask of dry cells before the step is taken by
+# backward Euler instead (see advance).
+POSITIVITY_SHARE = 1e-6
 
 
 @dataclass
@@ -124,19 +130,42 @@ class LubricationGrid:
         self.q = supply.ravel()
         self.inv_dx2 = 1.0 / grid.dx**2
 
-    def fluxes(self, h):
-        """Face mobility ``K_f`` and the flux ``K_f (S_L - S_R)`` (m3 s-1 per m of face, times dx).
+    def _face_mobility(self, h):
+        """Per face: ``K_f``, its derivatives in ``h_L`` and ``h_R``, and ``S_L - S_R``.
 
-        ``K_f = (K_L + K_R) / 2``, ``K = c h^3`` each cell's own mobility.
+        ``K_f = min((K_L + K_R) / 2, K_up)`` with ``K = c h^3`` each cell's own mobility and
+        ``K_up`` that of the cell with the higher surface (the one the lava leaves): the mean
+        where lava flows from thick to thin (a front cell wets the dry one beside it), never
+        more than the upwind cell has, so a dry cell never loses lava (the mean alone would let
+        a dry cell on a bank above the lava drain lava it does not have) and the flux still
+        vanishes with the surface gradient (a lake at rest stays at rest). ``K_f`` is continuous
+        in ``h``: the upwind side switches where ``S_L = S_R`` and the flux is zero.
         """
+        cl, cr = self.c[self.left], self.c[self.right]
         hl, hr = h[self.left], h[self.right]
-        kf = 0.5 * (self.c[self.left] * hl**3 + self.c[self.right] * hr**3)
-        s = self.b + h
-        return kf, kf * (s[self.left] - s[self.right])
+        kl, kr = cl * hl**3, cr * hr**3
+        dkl, dkr = 3.0 * cl * hl**2, 3.0 * cr * hr**2
+        ds = (self.b[self.left] + hl) - (self.b[self.right] + hr)
+        up_left = ds >= 0.0
+        mean = 0.5 * (kl + kr)
+        k_up = np.where(up_left, kl, kr)
+        use_mean = mean <= k_up
+        kf = np.where(use_mean, mean, k_up)
+        dkf_l = np.where(use_mean, 0.5 * dkl, np.where(up_left, dkl, 0.0))
+        dkf_r = np.where(use_mean, 0.5 * dkr, np.where(up_left, 0.0, dkr))
+        return kf, dkf_l, dkf_r, ds
+
+    def fluxes(self, h):
+        """Per face, the flux ``K_f (S_L - S_R)`` from the left/lower to the right/upper cell.
+
+        In m3 s-1 per m of face times ``dx`` (divide by ``dx^2`` for the rate of ``h``).
+        """
+        kf, _, _, ds = self._face_mobility(h)
+        return kf * ds
 
     def rate(self, h):
         """``F(h)`` (m s-1), flattened."""
-        _, f = self.fluxes(h)
+        f = self.fluxes(h)
         out = self.q.copy()
         np.subtract.at(out, self.left, f * self.inv_dx2)
         np.add.at(out, self.right, f * self.inv_dx2)
@@ -145,58 +174,73 @@ class LubricationGrid:
     def jacobian(self, h):
         """``dF/dh`` as a sparse matrix."""
         n = h.size
-        hl, hr = h[self.left], h[self.right]
-        s = self.b + h
-        ds = s[self.left] - s[self.right]
-        kf = 0.5 * (self.c[self.left] * hl**3 + self.c[self.right] * hr**3)
-        dk_l = 1.5 * self.c[self.left] * hl**2
-        dk_r = 1.5 * self.c[self.right] * hr**2
-        # flux f = kf ds leaves L and enters R: dF_L = -df/dx2, dF_R = +df/dx2
-        df_dl = dk_l * ds + kf
-        df_dr = dk_r * ds - kf
+        kf, dkf_l, dkf_r, ds = self._face_mobility(h)
+        # flux f leaves L and enters R: dF_L = -df / dx2, dF_R = +df / dx2
+        df_dl = dkf_l * ds + kf
+        df_dr = dkf_r * ds - kf
         w = self.inv_dx2
         rows = np.concatenate([self.left, self.left, self.right, self.right])
         cols = np.concatenate([self.left, self.right, self.left, self.right])
         vals = np.concatenate([-df_dl * w, -df_dr * w, df_dl * w, df_dr * w])
         return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
 
-    def newton_matrix(self, h, a_dt):
-        """``I - a_dt dF/dh`` at ``h`` (CSC), with the sinks' rows the identity (``h = 0`` there)."""
-        keep = (~self.sink).astype(float)
+    def newton_matrix(self, h, a_dt, fixed=None):
+        """``I - a_dt dF/dh`` at ``h`` (CSC), with the rows of the sinks (and of ``fixed``) the identity."""
+        hold = self.sink if fixed is None else (self.sink | fixed)
+        keep = (~hold).astype(float)
         eye = sp.identity(h.size, format="csr")
         return (sp.diags(keep) @ (eye - a_dt * self.jacobian(h)) + sp.diags(1.0 - keep)).tocsc()
 
-    def solve_stage(self, h_start, rhs, a_dt, tol=1e-10, max_iter=60):
-        """Newton's method on ``h - a_dt F(h) = rhs``, from ``h_start``; heights kept >= 0.
+    def solve_stage(self, h_start, rhs, a_dt, tol=1e-10, max_iter=60, continuation=3):
+        """Solve ``h - a_dt F(h) = rhs`` with ``h >= 0`` from ``h_start`` (semismooth Newton).
 
-        Returns ``(h, info)`` with the iterations and the final relative residual.
+        The stage is the complementarity problem ``h >= 0``, ``G(h) = h - a_dt F(h) - rhs >= 0``,
+        ``h G = 0``: where the right-hand side would drain a cell below empty (the second SDIRK
+        stage's ``rhs`` can be negative in a cell the first stage emptied), the cell stays dry
+        and the shortfall is not drawn from its neighbours. Newton's method runs on the residual
+        ``min(h, G)`` (Qi and Sun 1993), rows where ``h < G`` held at ``h = 0``, with a
+        backtracking line search. Returns ``(h, info)`` with the iterations and the final
+        residual relative to the largest ``|rhs|`` and the lava the dry cells could not give
+        (``sum max(G, 0)``, m, summed over cells).
+
+        Where Newton's method does not converge from ``h_start`` (very long steps: the problem
+        nears the degenerate steady state), the stage is solved first for ``a_dt / 8`` and the
+        result used as the start (continuation in the step, at most ``continuation`` levels).
         """
-        keep = (~self.sink).astype(float)
-        rhs = rhs * keep
-        h = np.maximum(h_start, 0.0) * keep
+        keep = ~self.sink
+        rhs = np.where(keep, rhs, 0.0)
+        h = np.where(keep, np.maximum(h_start, 0.0), 0.0)
         scale = max(float(np.abs(rhs).max()), 1e-30)
 
         def residual(hh):
-            return keep * (hh - a_dt * self.rate(hh) - rhs) + (1.0 - keep) * hh
+            g = hh - a_dt * self.rate(hh) - rhs
+            return np.where(keep, np.minimum(hh, g), hh), g
 
-        res = residual(h)
+        res, g = residual(h)
         norm = float(np.abs(res).max()) / scale
         it = 0
         for it in range(1, max_iter + 1):
             if norm < tol:
                 it -= 1
                 break
-            dh = spla.spsolve(self.newton_matrix(h, a_dt), -res)
+            dh = spla.spsolve(self.newton_matrix(h, a_dt, fixed=h < g), -res)
             step = 1.0
             for _ in range(12):
                 h_new = np.maximum(h + step * dh, 0.0)
-                res_new = residual(h_new)
+                res_new, g_new = residual(h_new)
                 norm_new = float(np.abs(res_new).max()) / scale
                 if norm_new < norm or step < 1e-3:
                     break
                 step *= 0.5
-            h, res, norm = h_new, res_new, norm_new
-        return h, {"iterations": it, "residual": norm}
+            h, res, g, norm = h_new, res_new, g_new, norm_new
+        if norm >= tol and continuation > 0:
+            h_c, info_c = self.solve_stage(h_start, rhs, a_dt / 8.0, tol, max_iter, continuation - 1)
+            h, info = self.solve_stage(h_c, rhs, a_dt, tol, max_iter, 0)
+            info["iterations"] += it + info_c["iterations"]
+            return h, info
+        clipped = float(np.sum(np.maximum(g[keep], 0.0)))
+        h[~keep] = 0.0
+        return h, {"iterations": it, "residual": norm, "clipped": clipped}
 
 
 def face_fields(op, values):
@@ -311,9 +355,11 @@ class StageResult:
         Local error estimate: ``sum |e|`` over ``sum h_2``, the share of the lava's volume the
         step may have misplaced, with ``e = (I - gamma dt J)^-1 dt (1 - gamma) (F_1 - F_2)``.
     iterations : int
-        Newton iterations of both stages.
+        Newton iterations of all stages.
     residual : float
-        The larger final relative residual of the two stages.
+        The largest final relative residual of the stages.
+    backward_euler : bool
+        The step fell back to backward Euler (see :func:`advance`).
     """
 
     h_end: np.ndarray
@@ -321,6 +367,7 @@ class StageResult:
     error: float
     iterations: int
     residual: float
+    backward_euler: bool
 
 
 def advance(op, h_start, dt, tol=1e-8):
@@ -330,18 +377,22 @@ def advance(op, h_start, dt, tol=1e-8):
     volume that crossed each face is ``dt ((1 - gamma) f(h_1) + gamma f(h_2))``, so the face
     displacements move the lava as the heights did. The error estimate is the difference from the
     first-order ``h_0 + dt F(h_2)``, ``dt (1 - gamma) (F(h_1) - F(h_2))``.
+
+    The second stage's right-hand side ``h_0 + (1 - gamma) / gamma (h_1 - h_0)`` is negative
+    in a cell the first stage drained of more than 41 % of its lava (``h_1 < 0.586 h_0``): the
+    second-order step then asks a dry cell for lava. If that shortfall
+    exceeds :data:`POSITIVITY_SHARE` of the volume, the step is taken by backward Euler
+    instead (first order, positive and conservative at any ``dt``), and the shortfall's share
+    is added to the error so that the step controller shortens the next try.
     """
     g = SDIRK_GAMMA
+    keep = ~op.sink
     h1, i1 = op.solve_stage(h_start, h_start, g * dt, tol=tol)
     f1_rate = (h1 - h_start) / (g * dt)
     rhs = h_start + dt * (1.0 - g) * f1_rate
     guess = np.maximum(h1 + (1.0 - g) / g * (h1 - h_start), 0.0)
     h2, i2 = op.solve_stage(guess, rhs, g * dt, tol=tol)
     f2_rate = (h2 - rhs) / (g * dt)
-    _, flux1 = op.fluxes(h1)
-    _, flux2 = op.fluxes(h2)
-    moved = dt * ((1.0 - g) * flux1 + g * flux2)
-    keep = ~op.sink
     # Shampine's filter: the raw estimate also holds the stiff, short-wave part of the heights
     # (particle noise in the deposit) that the L-stable stages damp correctly in one step; the
     # solve with I - gamma dt J removes it and leaves the error of the resolved flow.
@@ -349,10 +400,18 @@ def advance(op, h_start, dt, tol=1e-8):
     filtered = spla.spsolve(op.newton_matrix(h2, g * dt), raw).reshape(op.shape)
     for _ in range(ERROR_SMOOTHING_PASSES):
         filtered = _box_sum(filtered) / 9.0
-    err = float(np.sum(np.abs(filtered))) / max(float(np.sum(h2[keep])), 1e-30)
+    volume = max(float(np.sum(h_start[keep])) + dt * float(np.sum(op.q[keep])), 1e-30)
+    err = float(np.sum(np.abs(filtered))) / volume
+    iterations = i1["iterations"] + i2["iterations"]
+    residual = max(i1["residual"], i2["residual"])
+    shortfall = i2["clipped"] / volume
+    if shortfall <= POSITIVITY_SHARE:
+        moved = dt * ((1.0 - g) * op.fluxes(h1) + g * op.fluxes(h2))
+        return StageResult(h2.reshape(op.shape), moved, err, iterations, residual, False)
+    hb, ib = op.solve_stage(h1, h_start, dt, tol=tol)
     return StageResult(
-        h2.reshape(op.shape), moved, err, i1["iterations"] + i2["iterations"],
-        max(i1["residual"], i2["residual"]),
+        hb.reshape(op.shape), dt * op.fluxes(hb), err + shortfall,
+        iterations + ib["iterations"], max(residual, ib["residual"]), True,
     )  # fmt: skip
 
 

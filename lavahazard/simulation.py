@@ -359,10 +359,12 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
     if "implicit_steps" in extra:
         ratios = extra.get("dt_over_explicit_uncapped") or [0.0]
         attrs.update(
-            implicit_cg_iterations=extra.get("cg_iterations", 0),
-            implicit_cg_iterations_per_step=extra.get("cg_iterations", 0)
+            implicit_solve=solver.numerics.implicit_solve,
+            implicit_solve_iterations=extra.get("solve_iterations", 0),
+            implicit_solve_iterations_per_step=extra.get("solve_iterations", 0)
             / max(extra["implicit_steps"], 1),
-            implicit_cg_max_residual=extra.get("cg_max_residual", 0.0),
+            implicit_solve_max_residual=extra.get("solve_max_residual", 0.0),
+            implicit_backward_euler_steps=extra.get("backward_euler_steps", 0),
             implicit_rejected_steps=extra.get("rejected_steps", 0),
             implicit_dt_over_explicit_limit_median=float(np.median(ratios)),
             implicit_dt_over_explicit_limit_max=float(np.max(ratios)),

@@ -603,8 +603,8 @@ class SPHSolver:
                 well_balanced=nm.well_balanced, correct=nm.gradient_correction,
                 tol=nm.solver_tolerance,
             )  # fmt: skip
-            c["cg_iterations"] = c.get("cg_iterations", 0) + info["iterations"]
-            c["cg_max_residual"] = max(c.get("cg_max_residual", 0.0), info["residual"])
+            c["solve_iterations"] = c.get("solve_iterations", 0) + info["iterations"]
+            c["solve_max_residual"] = max(c.get("solve_max_residual", 0.0), info["residual"])
             change = float(np.max(np.abs(hs - self.thickness)[judged] / h_reg[judged], initial=0.0))
             move = float(np.max(np.hypot(ux, uy) * dt / self.smoothing))
             ratio = max(change / nm.max_height_change, move / nm.max_displacement)
@@ -674,25 +674,29 @@ class SPHSolver:
             supply = self._vent_supply(win, self.t, self.t + dt) / dt
             op = LubricationGrid(win, bed, coef, supply, sink)
             res = advance(op, h0.ravel(), dt, tol=nm.solver_tolerance)
-            c["cg_iterations"] = c.get("cg_iterations", 0) + res.iterations
-            c["cg_max_residual"] = max(c.get("cg_max_residual", 0.0), res.residual)
+            c["solve_iterations"] = c.get("solve_iterations", 0) + res.iterations
+            c["solve_max_residual"] = max(c.get("solve_max_residual", 0.0), res.residual)
+            c["backward_euler_steps"] = c.get("backward_euler_steps", 0) + int(res.backward_euler)
             if self._grid_reaches_edge(res.h_end, sink) and margin < max(shape):
                 margin *= 2  # the lava reached the window's edge: a wider window, same step
                 continue
-            # a stage whose Newton iteration did not converge (the second stage's right-hand
-            # side can be negative where the first drained a cell: the step is too long for a
-            # second-order step to stay positive there) is rejected like an inaccurate one
+            # a step whose Newton iteration did not converge (a step far too long: the stage
+            # nears the degenerate steady state) is rejected like an inaccurate one
             converged = res.residual <= GRID_NEWTON_ACCEPT * nm.solver_tolerance
             ratio = res.error / nm.implicit_tolerance if converged else 4.0
-            if ratio <= 1.0 or dt <= self.dt_floor:
+            # Below the explicit limit the estimate no longer falls with dt: the deposit's
+            # short-wave noise relaxes within any step and sets a floor; such a step is as
+            # accurate as an explicit one and is taken (if Newton converged).
+            floor = max(self.dt_floor, explicit if converged else 0.0)
+            if ratio <= 1.0 or dt <= floor:
                 break
             c["rejected_steps"] = c.get("rejected_steps", 0) + 1
             rejected = True
-            dt *= min(max(0.9 / math.sqrt(ratio), 0.1), 0.9)
+            dt = max(dt * min(max(0.9 / math.sqrt(ratio), 0.1), 0.9), min(floor, dt))
         if rejected and dt < self.dt_floor and dt < dt_cap:
             raise SolverError(
                 f"implicit time step collapsed to {dt:.3e} s (floor {self.dt_floor:.3e} s) "
-                f"at t = {self.t:.6g} s: local error {res.error:.3g} of the largest thickness "
+                f"at t = {self.t:.6g} s: local error {res.error:.3g} of the volume "
                 f"(bound {nm.implicit_tolerance:g}); raise [numerics] implicit_tolerance, or the "
                 "particle spacing"
             )
@@ -704,7 +708,9 @@ class SPHSolver:
         self._grid_margin = max(GRID_MIN_MARGIN, int(math.ceil(2.0 * reach)) + 2)
         self._grid_last = (op, res.moved, h_start, h_end)
         # second-order local error ~ dt^2: next step from how close this one came to the bound
-        self._dt_next = dt * min(max(0.9 / math.sqrt(max(ratio, 1e-12)), 0.2), GRID_MAX_GROWTH)
+        self._dt_next = max(
+            dt * min(max(0.9 / math.sqrt(max(ratio, 1e-12)), 0.2), GRID_MAX_GROWTH), explicit
+        )
         if dt >= dt_cap and not rejected:
             self._dt_next = max(self._dt_next, dt_trial)
         self._count_implicit_step(dt, dt_cap, explicit)

@@ -1,5 +1,6 @@
 """The implicit (Stokes-limit) integrator against Huppert (1982), and at absurd step sizes."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +33,7 @@ def test_implicit_constant_volume_front():
         assert r == pytest.approx(r_exact, rel=0.03), t
     a = ds.attrs
     assert a["volume_error"] <= 1e-12
-    assert a["implicit_cg_max_residual"] <= 1e-6
+    assert a["implicit_solve_max_residual"] <= 1e-6
     # far fewer steps than the explicit solver needs for the same case (606 at 4 m)
     assert a["n_steps"] < 100
 
@@ -50,8 +51,37 @@ def test_implicit_constant_flux_front():
 
 
 @pytest.mark.parametrize("dt", [600.0, 3600.0])
+def test_grid_implicit_is_stable_for_absurd_steps(dt):
+    """The grid solve forced to trial steps of 600 s and 3600 s (10^2-10^4 times the explicit
+    limit) with its error controller switched off: every step is finite, the budget exact,
+    nothing leaves the raster, and the lava spreads no further than physics allows (the exact
+    front is 128 m at 3600 s; a step that long cannot be accurate, but it must be safe)."""
+    sc = lh.Scenario.from_toml(ROOT / "scenarios" / "huppert_constant_volume.toml").with_overrides(
+        ["numerics.particle_spacing=4.0", "numerics.integrator=implicit"]
+    )
+    solver, _, _ = build_solver(sc)
+    solver.numerics = dataclasses.replace(solver.numerics, implicit_tolerance=1e9)
+    explicit = float(np.min(solver.smoothing**2 / solver.lava.diffusivity(solver.thickness)))
+    assert dt / explicit > 1e2
+    while solver.t < 3600.0 - 1e-9:
+        solver._dt_next = dt
+        solver.step(3600.0 - solver.t)
+        for a in (solver.x, solver.y, solver.thickness, solver.ux, solver.uy):
+            assert np.all(np.isfinite(a))
+        assert solver.volume_error() <= 1e-12
+    assert solver.counters.n_steps <= 3600.0 / dt + 1
+    assert solver.outflow_volume == 0.0
+    r2 = (
+        np.sum(solver.volume * ((solver.x - 200.0) ** 2 + (solver.y - 200.0) ** 2))
+        / solver.volume.sum()
+    )
+    r = np.sqrt(r2 / an.CONSTANT_VOLUME_MOMENT)
+    assert 60.0 < r < 160.0
+
+
+@pytest.mark.parametrize("dt", [600.0, 3600.0])
 def test_implicit_is_stable_for_absurd_steps(dt):
-    """Trial steps of 600 s and 3600 s (10^4-10^5 times the explicit limit at the start) with the
+    """Particle solve (``implicit_solve = "particles"``): trial steps of 600 s and 3600 s (10^4-10^5 times the explicit limit at the start) with the
     height controller off: only the displacement bound (4 smoothing lengths a step) is left.
 
     Measured: with that bound removed too, 600 s steps throw 12 % of the volume off the raster
@@ -59,7 +89,7 @@ def test_implicit_is_stable_for_absurd_steps(dt):
     displacement bound is what makes every step size safe."""
     sc = lh.Scenario.from_toml(ROOT / "scenarios" / "huppert_constant_volume.toml").with_overrides([
         "numerics.particle_spacing=4.0", "numerics.integrator=implicit",
-        "numerics.max_height_change=10.0",
+        "numerics.max_height_change=10.0", "numerics.implicit_solve=particles",
     ])  # fmt: skip
     solver, _, _ = build_solver(sc)
     explicit = float(np.min(solver.smoothing**2 / solver.lava.diffusivity(solver.thickness)))

@@ -1,0 +1,173 @@
+"""The grid height solve of the implicit integrator (lavahazard.lubrication_grid)."""
+
+import numpy as np
+import pytest
+
+from lavahazard.lubrication_grid import (
+    CellGrid,
+    LubricationGrid,
+    advance,
+    deposit,
+    fill_dry,
+    transport,
+)
+
+
+def _op(h_shape, bed=None, coef=1.0, supply=None, sink=None, dx=1.0):
+    nr, nc = h_shape
+    g = CellGrid(0.0, 0.0, dx, nr, nc)
+    bed = np.zeros(h_shape) if bed is None else bed
+    supply = np.zeros(h_shape) if supply is None else supply
+    return LubricationGrid(g, bed, np.full(h_shape, coef), supply, sink)
+
+
+def test_deposit_keeps_the_sum_and_the_centroid():
+    rng = np.random.default_rng(1)
+    x, y = rng.uniform(2.0, 8.0, 50), rng.uniform(2.0, 8.0, 50)
+    w = rng.uniform(0.5, 2.0, 50)
+    out = deposit(x, y, w, 0.0, 0.0, 1.0, 10, 10, np.zeros((10, 10)))
+    xc, yc = np.meshgrid(np.arange(10) + 0.5, np.arange(10) + 0.5)
+    assert out.sum() == pytest.approx(w.sum(), rel=1e-14)
+    # bilinear weights reproduce the first moment exactly away from the edges
+    assert (out * xc).sum() == pytest.approx((w * x).sum(), rel=1e-13)
+    assert (out * yc).sum() == pytest.approx((w * y).sum(), rel=1e-13)
+    # beyond the window the weight folds onto the edge cells: nothing lost
+    edge = deposit(np.array([-3.0, 12.0]), np.array([5.0, 20.0]), np.array([1.0, 2.0]),
+                   0.0, 0.0, 1.0, 10, 10, np.zeros((10, 10)))  # fmt: skip
+    assert edge.sum() == pytest.approx(3.0, rel=1e-14)
+    assert edge[:, 0].sum() == pytest.approx(1.0) and edge[-1, -1] == pytest.approx(2.0)
+
+
+def test_two_point_flux_by_hand():
+    """Two cells, h = (1, 0) on a flat bed, c = 1, dx = 1: K_f = (1 + 0) / 2, flux 0.5."""
+    op = _op((1, 2))
+    assert np.allclose(op.rate(np.array([1.0, 0.0])), [-0.5, 0.5])
+    # a bed step of 2 m under equal 1 m columns: flux (b_L - b_R) K_f = 2 * 1 = 2, downhill
+    op = _op((1, 2), bed=np.array([[2.0, 0.0]]))
+    assert np.allclose(op.rate(np.array([1.0, 1.0])), [-2.0, 2.0])
+
+
+def test_jacobian_matches_finite_differences_and_rate_conserves():
+    rng = np.random.default_rng(2)
+    bed = rng.normal(0.0, 0.5, (6, 7))
+    op = _op((6, 7), bed=bed, coef=0.3, supply=np.zeros((6, 7)))
+    h = rng.uniform(0.0, 2.0, 42)
+    assert op.rate(h).sum() == pytest.approx(0.0, abs=1e-12)  # fluxes only move lava
+    j = op.jacobian(h).toarray()
+    eps = 1e-6
+    fd = np.column_stack([(op.rate(h + eps * e) - op.rate(h - eps * e)) / (2 * eps)
+                          for e in np.eye(42)])  # fmt: skip
+    assert np.allclose(j, fd, rtol=1e-6, atol=1e-8)
+
+
+def test_stage_solves_the_complementarity_problem():
+    """A stage with a negative right-hand side in a cell: the cell stays dry (h = 0, G >= 0) and
+    every wet cell satisfies h - a F(h) = rhs."""
+    op = _op((1, 5), coef=0.5)
+    rhs = np.array([1.0, 0.8, -0.3, 0.0, 0.0])
+    a = 0.4
+    h, info = op.solve_stage(np.maximum(rhs, 0.0), rhs, a, tol=1e-12)
+    g = h - a * op.rate(h) - rhs
+    assert info["residual"] < 1e-12
+    assert np.all(h >= 0.0) and np.all(g >= -1e-12)
+    assert np.allclose(np.minimum(h, g), 0.0, atol=1e-12)
+    wet = h > 0.0
+    assert np.allclose(g[wet], 0.0, atol=1e-12)
+
+
+def _dam_break(dt, t_end=2.0):
+    """A column spreading in 1-D on a 40-cell row; SDIRK2 steps of ``dt`` to ``t_end``."""
+    op = _op((1, 40), coef=1.0, dx=0.25)
+    x = (np.arange(40) + 0.5) * 0.25
+    h = np.where(np.abs(x - 5.0) < 1.5, 1.0 - ((x - 5.0) / 1.5) ** 2, 0.0) + 0.05
+    t = 0.0
+    while t < t_end - 1e-12:
+        h = advance(op, h, dt, tol=1e-13).h_end.ravel()
+        t += dt
+    return h
+
+
+def test_sdirk2_is_second_order():
+    """Halving the step cuts the error against a fine-step reference by about four."""
+    ref = _dam_break(1.0 / 512)
+    e = [np.abs(_dam_break(d) - ref).sum() for d in (0.25, 0.125, 0.0625)]
+    orders = np.log2(np.array(e[:-1]) / np.array(e[1:]))
+    assert np.all(orders > 1.7), orders
+
+
+def test_long_steps_approach_the_lake_at_rest():
+    """L-stability: single steps of 10^3 and 10^4 s (10^3-10^4 explicit limits dx^2 / D) in a
+    closed bowl move the lava towards the steady state, the flat lake holding the same volume
+    (computed here by bisection on its level), closer the longer the step; the volume is kept
+    and no height is negative. (The thin edges relax as h^-3, so even 10^4 s leaves them short
+    of the lake. At 10^6 s Newton's method no longer converges from the initial heights; the
+    solver rejects such a step and retries a shorter one.)"""
+    nr = nc = 12
+    xc, yc = np.meshgrid(np.arange(nc) + 0.5, np.arange(nr) + 0.5)
+    bed = 0.05 * ((xc - 6.0) ** 2 + (yc - 6.0) ** 2)  # a bowl
+    op = _op((nr, nc), bed=bed, coef=1.0)
+    h0 = np.where((xc - 4.0) ** 2 + (yc - 5.0) ** 2 < 4.0, 1.0, 0.0).ravel()
+    lo, hi = 0.0, 5.0
+    for _ in range(100):
+        level = 0.5 * (lo + hi)
+        lo, hi = (level, hi) if np.maximum(level - bed, 0.0).sum() < h0.sum() else (lo, level)
+    lake = np.maximum(level - bed, 0.0).ravel()
+    distance = []
+    for dt in (1.0e3, 1.0e4):
+        res = advance(op, h0, dt, tol=1e-10)
+        h = res.h_end.ravel()
+        assert res.residual < 1e-9
+        assert np.all(h >= 0.0)
+        assert h.sum() == pytest.approx(h0.sum(), rel=1e-9)
+        distance.append(np.abs(h - lake).sum() / h0.sum())
+        # the error estimate says the step was long (the controller keeps steps short)
+        assert res.error > 0.05
+    assert distance[1] < 0.5 * distance[0] and distance[1] < 0.08, distance  # measured 0.13, 0.054
+
+
+def test_sinks_take_the_outflow():
+    op = _op((1, 4), bed=np.array([[3.0, 2.0, 1.0, 0.0]]), sink=np.array([[False] * 3 + [True]]))
+    h0 = np.array([1.0, 1.0, 1.0, 0.0])
+    res = advance(op, h0, 50.0, tol=1e-12)
+    h = res.h_end.ravel()
+    assert h[3] == 0.0 and h.sum() < 0.5 * h0.sum()
+    # what left the wet cells crossed the last face into the sink
+    assert res.moved[2] == pytest.approx(h0.sum() - h.sum(), rel=1e-6)
+
+
+def test_transport_moves_the_first_moment_with_the_lava():
+    """Particles carried from h_start to h_end move their volume's centroid and spread as the
+    heights did (the map is the transpose of the deposit: first-moment consistent)."""
+    rng = np.random.default_rng(3)
+    n = 4000
+    dx = 1.0
+    px = rng.normal(20.0, 3.0, n)
+    py = rng.normal(20.0, 3.0, n)
+    vol = np.full(n, 1.0 / n) * 30.0
+    bed = np.add.outer(np.zeros(40), 0.2 * np.arange(40) * dx)  # sloping down towards -x
+    bed = bed[:, ::-1].copy()
+    op = _op((40, 40), bed=bed, coef=1.0, dx=dx)
+    h0 = deposit(px, py, vol / dx**2, 0.0, 0.0, dx, 40, 40, np.zeros((40, 40))).ravel()
+    res = advance(op, h0, 150.0, tol=1e-12)
+    nx, ny = transport(op, px, py, res.moved, h0, res.h_end.ravel())
+    xc, yc = np.meshgrid(np.arange(40) + 0.5, np.arange(40) + 0.5)
+    h1 = res.h_end
+    cx_grid = (h1 * xc).sum() / h1.sum()
+    cx_part = (vol * nx).sum() / vol.sum()
+    shift = cx_grid - (vol * px).sum() / vol.sum()
+    assert shift > 1.0  # the lava moved downslope by more than a cell
+    assert cx_part == pytest.approx(cx_grid, abs=0.03 * shift)
+    var_grid = (h1 * (xc - cx_grid) ** 2).sum() / h1.sum()
+    var_part = (vol * (nx - cx_part) ** 2).sum() / vol.sum()
+    assert var_part == pytest.approx(var_grid, rel=0.05)
+    assert np.allclose((vol * ny).sum() / vol.sum(), (h1 * yc).sum() / h1.sum(), atol=0.05)
+
+
+def test_fill_dry_extends_by_rings():
+    v = np.zeros((5, 5))
+    wet = np.zeros((5, 5), dtype=bool)
+    v[2, 2], wet[2, 2] = 4.0, True
+    out = fill_dry(v, wet, -1.0, 1)
+    assert out[2, 2] == 4.0 and out[1, 1] == 4.0 and out[3, 2] == 4.0
+    assert out[0, 0] == -1.0  # beyond one ring: the default
+    assert np.all(fill_dry(v, wet, -1.0, 2) == 4.0)
