@@ -6,15 +6,15 @@ The thin-layer (Stokes-limit) equation the particles obey is a nonlinear diffusi
 
 with ``q`` the vents' supply (m s-1). On a grid of square cells it is discretised with two-point
 fluxes: across the face between cells ``L`` and ``R`` the volume flux per unit width is
-``K_f (S_L - S_R) / dx`` with ``K_f = rho g (h_L^3 + h_R^3) / (6 mu_f)``, the mean of the two
-cells' mobilities, so a dry cell beside a wet one is wetted and a front advances by as many cells
-in a step as the physics asks. Each implicit stage is solved by Newton's method on the full
+``K_f (S_L - S_R) / dx`` with ``K_f`` the mean of the two cells' mobilities, capped at the
+upwind cell's (:meth:`LubricationGrid._face_mobility`), so a dry cell beside a wet one is wetted,
+a dry bank is never drained, and a front advances by as many cells in a step as the physics asks. Each implicit stage is solved by Newton's method on the full
 nonlinearity (the mobility at the new time level), so the step is bounded by accuracy only.
 
 The grid carries nothing between steps: the particles are deposited on it at the start of a step
-(cloud-in-cell), the heights are advanced there, and the particles move with the velocities of the
-solved surface, ``u = -rho g h_f^2 / (3 mu_f) grad S`` at the faces (``q / h`` with the face's mean
-height), interpolated to the particles. Mass stays in the particles.
+(each spread over its own smoothing length), the heights are advanced there, and the particles
+move with the lava, along the mass-preserving map between the start and end heights that the
+faces' volumes define (:func:`transport`). Mass stays in the particles.
 
 References
 ----------
@@ -93,6 +93,62 @@ def deposit(x, y, weight, x0, y0, dx, n_rows, n_cols, out):
                 i = min(max(i0 + di, 0), n_cols - 1)
                 wx = ax if di else 1.0 - ax
                 out[j, i] += weight[p] * wx * wy
+    return out
+
+
+@nb.njit(**JIT)
+def _kernel_span(xp, yp, rad, x0, y0, dx, n_rows, n_cols):
+    """Cells whose centres may lie within ``rad`` of a point, clipped to the window."""
+    i0 = max(int(math.floor((xp - rad - x0) / dx - 0.5)), 0)
+    i1 = min(int(math.floor((xp + rad - x0) / dx - 0.5)) + 1, n_cols - 1)
+    j0 = max(int(math.floor((yp - rad - y0) / dx - 0.5)), 0)
+    j1 = min(int(math.floor((yp + rad - y0) / dx - 0.5)) + 1, n_rows - 1)
+    return i0, i1, j0, j1
+
+
+@nb.njit(**JIT)
+def _kernel_weight(xp, yp, rad, x0, y0, dx, i, j):
+    """Poly6 shape ``(1 - r^2 / rad^2)^3`` of the distance from a point to the centre of cell (j, i)."""
+    ddx = x0 + (i + 0.5) * dx - xp
+    ddy = y0 + (j + 0.5) * dx - yp
+    q = 1.0 - (ddx * ddx + ddy * ddy) / (rad * rad)
+    return q * q * q if q > 0.0 else 0.0
+
+
+@nb.njit(**JIT)
+def _kernel_total(xp, yp, rad, x0, y0, dx, n_rows, n_cols):
+    i0, i1, j0, j1 = _kernel_span(xp, yp, rad, x0, y0, dx, n_rows, n_cols)
+    total = 0.0
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            total += _kernel_weight(xp, yp, rad, x0, y0, dx, i, j)
+    return total
+
+
+@nb.njit(**JIT)
+def deposit_kernel(x, y, radius, weight, x0, y0, dx, n_rows, n_cols, out):
+    """Spread each ``weight`` over the cell centres within ``radius`` (m) of its point.
+
+    The weights are the Poly6 shape ``(1 - r^2 / radius^2)^3`` normalised over the cells of the
+    window, so the sum of ``out`` gains exactly ``sum(weight)``: the particles' own smoothing
+    (their column heights come from the same kernel), where the cloud-in-cell :func:`deposit`
+    would put a lone front particle's whole column into one cell. ``radius`` must be at least
+    ``dx``; a point beyond the window goes to its nearest cell.
+    """
+    for p in range(x.shape[0]):
+        rad = radius[p]
+        total = _kernel_total(x[p], y[p], rad, x0, y0, dx, n_rows, n_cols)
+        if total <= 0.0:
+            i = min(max(int(math.floor((x[p] - x0) / dx)), 0), n_cols - 1)
+            j = min(max(int(math.floor((y[p] - y0) / dx)), 0), n_rows - 1)
+            out[j, i] += weight[p]
+            continue
+        i0, i1, j0, j1 = _kernel_span(x[p], y[p], rad, x0, y0, dx, n_rows, n_cols)
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                w = _kernel_weight(x[p], y[p], rad, x0, y0, dx, i, j)
+                if w > 0.0:
+                    out[j, i] += weight[p] * w / total
     return out
 
 
@@ -257,22 +313,23 @@ def face_fields(op, values):
     return fx, fy
 
 
-def transport(op, x, y, flux_time_integral, h_start, h_end, max_move=0.5):
+def transport(op, x, y, radius, flux_time_integral, h_start, h_end, max_move=0.5):
     """Move points with the lava from ``h_start`` to ``h_end`` through the faces' volumes.
 
     The step's face volumes ``Phi = int f dt / dx`` (m2, per unit face length) take ``h_start``
     to ``h_end`` (``h_end = h_start - div Phi``). Along the straight path
     ``h(s) = (1 - s) h_start + s h_end``, ``s`` from 0 to 1, the same ``Phi`` is carried by the
     velocity ``v(s) = Phi / h(s)``, which conserves the lava exactly (``dh/ds + div(h v) = 0``):
-    the particles follow ``dx/ds = v(s, x)`` (midpoint rule, sub-steps of at most ``max_move``
+    the points follow ``dx/ds = v(s, x)`` (midpoint rule, sub-steps of at most ``max_move``
     cells). This is Moser's construction of a mass-preserving map between two densities, and it
     holds for any step length, unlike moving by ``dt`` times a velocity.
 
     ``v`` is taken per cell, ``(Phi_west + Phi_east) / (2 h)`` and likewise north-south, and
-    gathered to a particle with the cloud-in-cell weights of :func:`deposit`: the transpose of
-    the deposit, so the particles' volume-weighted displacement equals the first moment of the
-    volume that crossed the faces. (Interpolating face values to the particle instead misses the
-    volume a front cell passes on to the next one, and the front lags a little every step.)
+    gathered to a point with the weights of :func:`deposit_kernel` at ``radius`` (m): the
+    transpose of the deposit, so the particles' volume-weighted displacement equals the first
+    moment of the volume that crossed the faces. (Interpolating face values to the particle
+    instead misses the volume a front cell passes on to the next one, and the front lags a little
+    every step.)
 
     Returns the new positions ``(x, y)`` (m).
     """
@@ -282,55 +339,51 @@ def transport(op, x, y, flux_time_integral, h_start, h_end, max_move=0.5):
     cell_y = 0.5 * (fy[:-1, :] + fy[1:, :])
     g = op.grid
     return _moser_paths(
-        x, y, cell_x, cell_y, h_start.reshape(nr, nc), h_end.reshape(nr, nc),
+        x, y, radius, cell_x, cell_y, h_start.reshape(nr, nc), h_end.reshape(nr, nc),
         g.x0, g.y0, g.dx, max_move,
     )  # fmt: skip
 
 
 @nb.njit(**JIT)
-def _moser_velocity(xp, yp, s, px, py, a, b, x0, y0, dx):
-    """Cloud-in-cell gather of the cell velocities ``(px, py) / ((1 - s) a + s b)``."""
+def _moser_velocity(xp, yp, rad, s, px, py, a, b, x0, y0, dx):
+    """Kernel gather of the cell velocities ``(px, py) / ((1 - s) a + s b)``."""
     n_rows, n_cols = a.shape
-    fx = (xp - x0) / dx - 0.5
-    fy = (yp - y0) / dx - 0.5
-    i0 = int(math.floor(fx))
-    j0 = int(math.floor(fy))
-    ax = fx - i0
-    ay = fy - j0
+    total = _kernel_total(xp, yp, rad, x0, y0, dx, n_rows, n_cols)
+    if total <= 0.0:
+        return 0.0, 0.0
+    i0, i1, j0, j1 = _kernel_span(xp, yp, rad, x0, y0, dx, n_rows, n_cols)
     vx = 0.0
     vy = 0.0
-    for dj in range(2):
-        j = min(max(j0 + dj, 0), n_rows - 1)
-        wy = ay if dj else 1.0 - ay
-        for di in range(2):
-            i = min(max(i0 + di, 0), n_cols - 1)
-            wx = ax if di else 1.0 - ax
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            w = _kernel_weight(xp, yp, rad, x0, y0, dx, i, j)
             h = (1.0 - s) * a[j, i] + s * b[j, i]
-            if h > 0.0:
-                vx += wx * wy * px[j, i] / h
-                vy += wx * wy * py[j, i] / h
-    return vx, vy
+            if w > 0.0 and h > 0.0:
+                vx += w * px[j, i] / h
+                vy += w * py[j, i] / h
+    return vx / total, vy / total
 
 
 @nb.njit(**JIT)
-def _moser_paths(x, y, px, py, a, b, x0, y0, dx, max_move):
+def _moser_paths(x, y, radius, px, py, a, b, x0, y0, dx, max_move):
     n = x.shape[0]
     out_x = x.copy()
     out_y = y.copy()
     for k in range(n):
         xp = x[k]
         yp = y[k]
+        rad = radius[k]
         s = 0.0
         for _ in range(100000):
             if s >= 1.0:
                 break
-            vx, vy = _moser_velocity(xp, yp, s, px, py, a, b, x0, y0, dx)
+            vx, vy = _moser_velocity(xp, yp, rad, s, px, py, a, b, x0, y0, dx)
             speed = math.sqrt(vx * vx + vy * vy)
             ds = 1.0 - s
             if speed * ds > max_move * dx:
                 ds = max_move * dx / speed
             vx, vy = _moser_velocity(
-                xp + 0.5 * ds * vx, yp + 0.5 * ds * vy, s + 0.5 * ds, px, py, a, b, x0, y0, dx
+                xp + 0.5 * ds * vx, yp + 0.5 * ds * vy, rad, s + 0.5 * ds, px, py, a, b, x0, y0, dx
             )  # midpoint rule
             xp += ds * vx
             yp += ds * vy
@@ -360,6 +413,8 @@ class StageResult:
         The largest final relative residual of the stages.
     backward_euler : bool
         The step fell back to backward Euler (see :func:`advance`).
+    shortfall : float
+        The share of the volume the second stage asked of dry cells (see :func:`advance`).
     """
 
     h_end: np.ndarray
@@ -368,9 +423,10 @@ class StageResult:
     iterations: int
     residual: float
     backward_euler: bool
+    shortfall: float
 
 
-def advance(op, h_start, dt, tol=1e-8):
+def advance(op, h_start, dt, tol=1e-8, max_shortfall=POSITIVITY_SHARE):
     """One step of Alexander's L-stable SDIRK2 on ``dh/dt = F(h)`` from ``h_start`` (flattened).
 
     ``h_1 = h_0 + gamma dt F(h_1)``, ``h_2 = h_0 + dt ((1 - gamma) F(h_1) + gamma F(h_2))``; the
@@ -405,13 +461,15 @@ def advance(op, h_start, dt, tol=1e-8):
     iterations = i1["iterations"] + i2["iterations"]
     residual = max(i1["residual"], i2["residual"])
     shortfall = i2["clipped"] / volume
-    if shortfall <= POSITIVITY_SHARE:
+    if shortfall <= max_shortfall:
         moved = dt * ((1.0 - g) * op.fluxes(h1) + g * op.fluxes(h2))
-        return StageResult(h2.reshape(op.shape), moved, err, iterations, residual, False)
+        return StageResult(
+            h2.reshape(op.shape), moved, err + shortfall, iterations, residual, False, shortfall
+        )
     hb, ib = op.solve_stage(h1, h_start, dt, tol=tol)
     return StageResult(
         hb.reshape(op.shape), dt * op.fluxes(hb), err + shortfall,
-        iterations + ib["iterations"], max(residual, ib["residual"]), True,
+        iterations + ib["iterations"], max(residual, ib["residual"]), True, shortfall,
     )  # fmt: skip
 
 

@@ -633,14 +633,15 @@ class SPHSolver:
     def _implicit_grid(self, dt_cap):
         """The implicit step with the heights solved on a background grid.
 
-        The particles are deposited on cells one particle spacing wide (cloud-in-cell), the
+        The particles are deposited on cells one particle spacing wide (each spread over its
+        smoothing length), the
         lubrication equation is advanced there by two-stage L-stable SDIRK with the vents' supply
         (:func:`lavahazard.lubrication_grid.advance`), and the particles move by the volume that
         crossed each face. The step is the longest whose local error estimate stays below
         ``implicit_tolerance`` of the largest thickness. Returns ``(ux, uy, mob, dt)`` with ``u``
         the step's mean velocity (displacement over ``dt``).
         """
-        from .lubrication_grid import LubricationGrid, advance, deposit, fill_dry, transport
+        from .lubrication_grid import LubricationGrid, advance, deposit_kernel, fill_dry, transport
 
         nm, lava = self.numerics, self.lava
         n = self.n
@@ -659,16 +660,19 @@ class SPHSolver:
         # each particle's mobility coefficient c = M / h^2 (K = c h^3), volume-weighted per cell
         coef_p = mob / self.thickness**2
         default_coef = lava.density * lava.gravity / (3.0 * lava.viscosity)
-        margin = getattr(self, "_grid_margin", GRID_MIN_MARGIN)
+        # each particle spread over its own smoothing length (at least a cell)
+        rad = np.maximum(self.smoothing, cell)
+        reach_l = int(math.ceil(float(rad.max(initial=cell)) / cell))
+        margin = max(getattr(self, "_grid_margin", GRID_MIN_MARGIN), reach_l + GRID_MIN_MARGIN)
         c = self.counters.extra
         rejected = False
         for _ in range(40):
             win, sink, bed = self._grid_window(cell, margin)
             shape = (win.n_rows, win.n_cols)
             args = (win.x0, win.y0, cell, win.n_rows, win.n_cols)
-            h0 = deposit(self.x, self.y, self.volume / cell**2, *args, np.zeros(shape))
-            vc = deposit(self.x, self.y, self.volume * coef_p, *args, np.zeros(shape))
-            vv = deposit(self.x, self.y, self.volume, *args, np.zeros(shape))
+            h0 = deposit_kernel(self.x, self.y, rad, self.volume / cell**2, *args, np.zeros(shape))
+            vc = deposit_kernel(self.x, self.y, rad, self.volume * coef_p, *args, np.zeros(shape))
+            vv = deposit_kernel(self.x, self.y, rad, self.volume, *args, np.zeros(shape))
             wet = vv > 0.0
             coef = fill_dry(vc / np.where(wet, vv, 1.0), wet, default_coef, margin)
             supply = self._vent_supply(win, self.t, self.t + dt) / dt
@@ -701,12 +705,12 @@ class SPHSolver:
                 "particle spacing"
             )
         h_start, h_end = h0.ravel(), res.h_end.ravel()
-        new_x, new_y = transport(op, self.x, self.y, res.moved, h_start, h_end)
+        new_x, new_y = transport(op, self.x, self.y, rad, res.moved, h_start, h_end)
         dxp, dyp = new_x - self.x, new_y - self.y
         # the window for the next step: wide enough for this step's moves, twice over
         reach = float(np.max(np.hypot(dxp, dyp), initial=0.0)) / cell
         self._grid_margin = max(GRID_MIN_MARGIN, int(math.ceil(2.0 * reach)) + 2)
-        self._grid_last = (op, res.moved, h_start, h_end)
+        self._grid_last = (op, res.moved, h_start, h_end, float(np.median(rad)))
         # second-order local error ~ dt^2: next step from how close this one came to the bound
         self._dt_next = max(
             dt * min(max(0.9 / math.sqrt(max(ratio, 1e-12)), 0.2), GRID_MAX_GROWTH), explicit
@@ -986,9 +990,9 @@ class SPHSolver:
         """
         from .lubrication_grid import transport
 
-        op, moved, h_start, h_end = self._grid_last
+        op, moved, h_start, h_end, rad = self._grid_last
         self._grid_last = None
-        to_x, to_y = transport(op, x, y, moved, h_start, h_end)
+        to_x, to_y = transport(op, x, y, np.full(x.size, rad), moved, h_start, h_end)
         f = self.emitter.rng.random(x.size)
         return x + f * (to_x - x), y + f * (to_y - y)
 

@@ -8,6 +8,7 @@ from lavahazard.lubrication_grid import (
     LubricationGrid,
     advance,
     deposit,
+    deposit_kernel,
     fill_dry,
     transport,
 )
@@ -36,6 +37,25 @@ def test_deposit_keeps_the_sum_and_the_centroid():
                    0.0, 0.0, 1.0, 10, 10, np.zeros((10, 10)))  # fmt: skip
     assert edge.sum() == pytest.approx(3.0, rel=1e-14)
     assert edge[:, 0].sum() == pytest.approx(1.0) and edge[-1, -1] == pytest.approx(2.0)
+
+
+def test_kernel_deposit_keeps_the_sum_and_the_centroid():
+    """Each particle's weight spread over its smoothing length sums to the weight (also at the
+    window's edge, where the kernel is renormalised over the cells inside), and a particle in
+    the open keeps its centroid (the kernel is symmetric about it, sampled at symmetric cells
+    when it sits on a cell centre)."""
+    rng = np.random.default_rng(4)
+    x, y = rng.uniform(-2.0, 12.0, 200), rng.uniform(-2.0, 12.0, 200)
+    w = rng.uniform(0.5, 2.0, 200)
+    rad = rng.uniform(1.0, 3.0, 200)
+    out = deposit_kernel(x, y, rad, w, 0.0, 0.0, 1.0, 10, 10, np.zeros((10, 10)))
+    assert out.sum() == pytest.approx(w.sum(), rel=1e-13)
+    one = deposit_kernel(np.array([4.5]), np.array([5.5]), np.array([2.2]), np.array([3.0]),
+                         0.0, 0.0, 1.0, 10, 10, np.zeros((10, 10)))  # fmt: skip
+    xc, yc = np.meshgrid(np.arange(10) + 0.5, np.arange(10) + 0.5)
+    assert (one * xc).sum() / 3.0 == pytest.approx(4.5, abs=1e-12)
+    assert (one * yc).sum() / 3.0 == pytest.approx(5.5, abs=1e-12)
+    assert np.count_nonzero(one) == 13  # centres within 2.2 cells: 1 + 4 + 4 + 4
 
 
 def test_two_point_flux_by_hand():
@@ -147,9 +167,10 @@ def test_transport_moves_the_first_moment_with_the_lava():
     bed = np.add.outer(np.zeros(40), 0.2 * np.arange(40) * dx)  # sloping down towards -x
     bed = bed[:, ::-1].copy()
     op = _op((40, 40), bed=bed, coef=1.0, dx=dx)
-    h0 = deposit(px, py, vol / dx**2, 0.0, 0.0, dx, 40, 40, np.zeros((40, 40))).ravel()
+    rad = np.full(n, 2.5 * dx)
+    h0 = deposit_kernel(px, py, rad, vol / dx**2, 0.0, 0.0, dx, 40, 40, np.zeros((40, 40))).ravel()
     res = advance(op, h0, 150.0, tol=1e-12)
-    nx, ny = transport(op, px, py, res.moved, h0, res.h_end.ravel())
+    nx, ny = transport(op, px, py, rad, res.moved, h0, res.h_end.ravel())
     xc, yc = np.meshgrid(np.arange(40) + 0.5, np.arange(40) + 0.5)
     h1 = res.h_end
     cx_grid = (h1 * xc).sum() / h1.sum()
@@ -157,9 +178,13 @@ def test_transport_moves_the_first_moment_with_the_lava():
     shift = cx_grid - (vol * px).sum() / vol.sum()
     assert shift > 1.0  # the lava moved downslope by more than a cell
     assert cx_part == pytest.approx(cx_grid, abs=0.03 * shift)
+    # the deposit adds its kernel's own variance to the heights' spread
+    one = deposit_kernel(np.array([20.5]), np.array([20.5]), rad[:1], np.array([1.0]),
+                         0.0, 0.0, dx, 40, 40, np.zeros((40, 40)))  # fmt: skip
+    var_kernel = (one * (xc - 20.5) ** 2).sum()
     var_grid = (h1 * (xc - cx_grid) ** 2).sum() / h1.sum()
     var_part = (vol * (nx - cx_part) ** 2).sum() / vol.sum()
-    assert var_part == pytest.approx(var_grid, rel=0.05)
+    assert var_part + var_kernel == pytest.approx(var_grid, rel=0.02)
     assert np.allclose((vol * ny).sum() / vol.sum(), (h1 * yc).sum() / h1.sum(), atol=0.05)
 
 
