@@ -459,8 +459,10 @@ class SPHSolver:
         ``emit_per_step`` particles per vent when implicit.
         """
         nm = self.numerics
-        if nm.integrator == "implicit" and nm.implicit_solve == "grid":
-            return math.inf  # the grid solve feeds the vents' supply in; new particles follow it
+        if nm.integrator == "implicit" and nm.implicit_solve == "grid" and self.n:
+            # the grid solve feeds the vents' supply in and new particles follow it; only the
+            # first step, with no lava yet to solve for, emits as the particle solve does
+            return math.inf
         q = max((v.rate(self.t) for v in self.emitter.vents), default=0.0)
         k = nm.emit_per_step if nm.integrator == "implicit" else 1
         return k * self.emitter.particle_volume / q if q > 0.0 else math.inf
