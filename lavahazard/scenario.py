@@ -658,12 +658,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
         "implicit_tolerance": Key(
             "float",
-            default=0.02,
+            default=0.1,
             lo=0.0,
             lo_open=True,
             hi=1.0,
-            doc="Implicit integrator, grid solve: largest local error of a step, relative to "
-            "the largest thickness (the accuracy controller that picks the step).",
+            doc="Implicit integrator, grid solve: largest local error of a step, as a share of "
+            "the lava's volume (the accuracy controller that picks the step; 0.1 keeps the "
+            "Huppert fronts within 1 %, docs/performance.md).",
         ),
     },
     "output": {
@@ -1046,7 +1047,7 @@ class NumericsSection:
     max_displacement: float = 4.0
     solver_tolerance: float = 1.0e-8
     implicit_solve: str = "grid"
-    implicit_tolerance: float = 0.02
+    implicit_tolerance: float = 0.1
 
 
 @dataclass(frozen=True)

@@ -143,8 +143,8 @@ class Numerics:
         Implicit integrator: solve the heights on a background grid
         (:mod:`lavahazard.lubrication_grid`) or on the particles (:mod:`lavahazard.sph.implicit`).
     implicit_tolerance : float
-        Implicit integrator, grid solve: largest local error of a step relative to the largest
-        thickness.
+        Implicit integrator, grid solve: largest local error of a step, as a share of the
+        lava's volume.
     emit_per_step : int
         Implicit integrator, particle solve: particles a vent may emit in one step.
     cell_margin : float
@@ -173,7 +173,7 @@ class Numerics:
     max_displacement: float = 4.0
     solver_tolerance: float = 1e-8
     implicit_solve: str = "grid"
-    implicit_tolerance: float = 0.02
+    implicit_tolerance: float = 0.1
     emit_per_step: int = 64
     cell_margin: float = 0.1
     min_separation: float = 0.45
