@@ -152,6 +152,43 @@ def deposit_kernel(x, y, radius, weight, x0, y0, dx, n_rows, n_cols, out):
     return out
 
 
+@nb.njit(**JIT)
+def _face_terms(h, b, c, left, right):
+    """Per face ``K_f``, ``dK_f/dh_L``, ``dK_f/dh_R`` and ``S_L - S_R`` (see ``_face_mobility``)."""
+    m = left.shape[0]
+    kf = np.empty(m)
+    dkf_l = np.empty(m)
+    dkf_r = np.empty(m)
+    ds = np.empty(m)
+    for f in range(m):
+        i, j = left[f], right[f]
+        hl, hr = h[i], h[j]
+        kl, kr = c[i] * hl**3, c[j] * hr**3
+        dkl, dkr = 3.0 * c[i] * hl**2, 3.0 * c[j] * hr**2
+        d = (b[i] + hl) - (b[j] + hr)
+        up_left = d >= 0.0
+        mean = 0.5 * (kl + kr)
+        k_up = kl if up_left else kr
+        if mean <= k_up:
+            kf[f], dkf_l[f], dkf_r[f] = mean, 0.5 * dkl, 0.5 * dkr
+        elif up_left:
+            kf[f], dkf_l[f], dkf_r[f] = kl, dkl, 0.0
+        else:
+            kf[f], dkf_l[f], dkf_r[f] = kr, 0.0, dkr
+        ds[f] = d
+    return kf, dkf_l, dkf_r, ds
+
+
+@nb.njit(**JIT)
+def _divergence(flux, left, right, q, inv_dx2):
+    """``q`` minus the net outflow of each cell, ``(sum out - sum in) / dx^2``."""
+    out = q.copy()
+    for f in range(left.shape[0]):
+        out[left[f]] -= flux[f] * inv_dx2
+        out[right[f]] += flux[f] * inv_dx2
+    return out
+
+
 class LubricationGrid:
     """The discrete operator ``F(h) = div(K(h) grad(b + h)) + q`` on a :class:`CellGrid`.
 
@@ -185,6 +222,15 @@ class LubricationGrid:
         self.b = bed.ravel()
         self.q = supply.ravel()
         self.inv_dx2 = 1.0 / grid.dx**2
+        # the Newton matrix's sparsity (four entries per face and the diagonal), in CSC order,
+        # computed once: each solve then only sums its values into place
+        n = nr * nc
+        diag = np.arange(n)
+        self._rows = np.concatenate([self.left, self.left, self.right, self.right, diag])
+        self._cols = np.concatenate([self.left, self.right, self.left, self.right, diag])
+        keys, self._slot = np.unique(self._cols * n + self._rows, return_inverse=True)
+        self._indices = (keys % n).astype(np.int32)
+        self._indptr = np.searchsorted(keys // n, np.arange(n + 1)).astype(np.int32)
 
     def _face_mobility(self, h):
         """Per face: ``K_f``, its derivatives in ``h_L`` and ``h_R``, and ``S_L - S_R``.
@@ -197,19 +243,7 @@ class LubricationGrid:
         vanishes with the surface gradient (a lake at rest stays at rest). ``K_f`` is continuous
         in ``h``: the upwind side switches where ``S_L = S_R`` and the flux is zero.
         """
-        cl, cr = self.c[self.left], self.c[self.right]
-        hl, hr = h[self.left], h[self.right]
-        kl, kr = cl * hl**3, cr * hr**3
-        dkl, dkr = 3.0 * cl * hl**2, 3.0 * cr * hr**2
-        ds = (self.b[self.left] + hl) - (self.b[self.right] + hr)
-        up_left = ds >= 0.0
-        mean = 0.5 * (kl + kr)
-        k_up = np.where(up_left, kl, kr)
-        use_mean = mean <= k_up
-        kf = np.where(use_mean, mean, k_up)
-        dkf_l = np.where(use_mean, 0.5 * dkl, np.where(up_left, dkl, 0.0))
-        dkf_r = np.where(use_mean, 0.5 * dkr, np.where(up_left, 0.0, dkr))
-        return kf, dkf_l, dkf_r, ds
+        return _face_terms(h, self.b, self.c, self.left, self.right)
 
     def fluxes(self, h):
         """Per face, the flux ``K_f (S_L - S_R)`` from the left/lower to the right/upper cell.
@@ -221,31 +255,33 @@ class LubricationGrid:
 
     def rate(self, h):
         """``F(h)`` (m s-1), flattened."""
-        f = self.fluxes(h)
-        out = self.q.copy()
-        np.subtract.at(out, self.left, f * self.inv_dx2)
-        np.add.at(out, self.right, f * self.inv_dx2)
-        return out
+        return _divergence(self.fluxes(h), self.left, self.right, self.q, self.inv_dx2)
+
+    def _jacobian_entries(self, h):
+        """The values of ``dF/dh`` for the face entries (L,L), (L,R), (R,L), (R,R)."""
+        kf, dkf_l, dkf_r, ds = self._face_mobility(h)
+        # flux f leaves L and enters R: dF_L = -df / dx2, dF_R = +df / dx2
+        df_dl = (dkf_l * ds + kf) * self.inv_dx2
+        df_dr = (dkf_r * ds - kf) * self.inv_dx2
+        return np.concatenate([-df_dl, -df_dr, df_dl, df_dr])
 
     def jacobian(self, h):
         """``dF/dh`` as a sparse matrix."""
         n = h.size
-        kf, dkf_l, dkf_r, ds = self._face_mobility(h)
-        # flux f leaves L and enters R: dF_L = -df / dx2, dF_R = +df / dx2
-        df_dl = dkf_l * ds + kf
-        df_dr = dkf_r * ds - kf
-        w = self.inv_dx2
-        rows = np.concatenate([self.left, self.left, self.right, self.right])
-        cols = np.concatenate([self.left, self.right, self.left, self.right])
-        vals = np.concatenate([-df_dl * w, -df_dr * w, df_dl * w, df_dr * w])
-        return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+        m = 4 * self.left.size
+        return sp.csr_matrix(
+            (self._jacobian_entries(h), (self._rows[:m], self._cols[:m])), shape=(n, n)
+        )
 
     def newton_matrix(self, h, a_dt, fixed=None):
         """``I - a_dt dF/dh`` at ``h`` (CSC), with the rows of the sinks (and of ``fixed``) the identity."""
         hold = self.sink if fixed is None else (self.sink | fixed)
-        keep = (~hold).astype(float)
-        eye = sp.identity(h.size, format="csr")
-        return (sp.diags(keep) @ (eye - a_dt * self.jacobian(h)) + sp.diags(1.0 - keep)).tocsc()
+        n = h.size
+        vals = np.concatenate([-a_dt * self._jacobian_entries(h), np.ones(n)])
+        m = 4 * self.left.size
+        vals[:m][hold[self._rows[:m]]] = 0.0
+        data = np.bincount(self._slot, weights=vals, minlength=self._indices.size)
+        return sp.csc_matrix((data, self._indices, self._indptr), shape=(n, n))
 
     def solve_stage(self, h_start, rhs, a_dt, tol=1e-10, max_iter=60, continuation=3):
         """Solve ``h - a_dt F(h) = rhs`` with ``h >= 0`` from ``h_start`` (semismooth Newton).

@@ -38,6 +38,26 @@ def test_implicit_constant_volume_front():
     assert a["n_steps"] < 100
 
 
+def test_grid_implicit_constant_volume_at_2m_takes_long_steps():
+    """The grid solve at 2 m (default tolerance 0.1): fronts within 3 % (measured +0.26 / +0.03
+    / -0.88 %) with a median step 21.5 times min l^2/D over the uncapped steps (27 times the
+    explicit scheme's measured stability limit 0.8 l^2/D; 86 times the issue's l^2/(4D)); the
+    50-fold target over the measured limit is reached only below 2 m (docs/performance.md)."""
+    sc, ds = _run("constant_volume", 2.0)
+    volume = np.pi * 50.0**2 * 5.0
+    exact = an.constant_volume_front(np.array(TIMES), volume, sc.lava.viscosity, sc.lava.density)
+    for t, r_exact in zip(TIMES, exact):
+        h = ds.lava_thickness_snapshots.sel(time=t).values
+        r = an.moment_front(h, ds.x.values, ds.y.values, (200.0, 200.0), an.CONSTANT_VOLUME_MOMENT)
+        assert r == pytest.approx(r_exact, rel=0.03), t
+    a = ds.attrs
+    assert a["implicit_solve"] == "grid"
+    assert a["volume_error"] <= 1e-12
+    assert a["implicit_solve_max_residual"] <= 1e-6
+    assert a["implicit_dt_over_explicit_limit_median"] >= 20.0
+    assert a["n_steps"] < 30
+
+
 @pytest.mark.slow
 def test_implicit_constant_flux_front():
     sc, ds = _run("constant_flux", 4.0)
