@@ -648,7 +648,10 @@ class SPHSolver:
         nm, lava = self.numerics, self.lava
         n = self.n
         terrain = self._sample(self.x, self.y)
-        _, _, mob = self._surface(self.x, self.y, self.thickness, terrain)
+        sgx, sgy, mob = self._surface(self.x, self.y, self.thickness, terrain)
+        # the lubrication law's range is judged on the instantaneous velocity at the step's
+        # start (the step's mean velocity, displacement over dt, hides a fast collapse)
+        self._reynolds_velocity = (-mob * sgx, -mob * sgy)
         if nm.max_dt is not None:
             dt_cap = min(dt_cap, nm.max_dt)
         diff = mob * self.thickness
@@ -928,7 +931,8 @@ class SPHSolver:
                 dt = self._choose_dt(ux, uy, mob, dt_cap)
             if not fx.inertia:
                 # the lubrication law's range, for either integrator (the advisory)
-                self.reynolds["share_time"] += self._track_reynolds(ux, uy, mob) * dt
+                rx, ry = self.__dict__.pop("_reynolds_velocity", (ux, uy))
+                self.reynolds["share_time"] += self._track_reynolds(rx, ry, mob) * dt
             if fx.inertia:
                 ux, uy = inertial_velocity(
                     gx,
