@@ -648,7 +648,8 @@ def _implicit_rows(s: float) -> list[Row]:
     implicit = {"particle_spacing": s, "integrator": "implicit"}
     return [
         Row("implicit", "integrator", implicit),
-        Row("implicit dh=1", "integrator", {**implicit, "max_height_change": 1.0}),
+        Row("implicit tol=0.3", "integrator", {**implicit, "implicit_tolerance": 0.3}),
+        Row("implicit particles", "integrator", {**implicit, "implicit_solve": "particles"}),
     ]
 
 

@@ -283,6 +283,28 @@ class LubricationGrid:
         data = np.bincount(self._slot, weights=vals, minlength=self._indices.size)
         return sp.csc_matrix((data, self._indices, self._indptr), shape=(n, n))
 
+    def _newton_step(self, h, a_dt, fixed, res, rhs):
+        """Solve the Newton system for the step ``dh``, on the cells that can change only.
+
+        A cell that is dry, has no wet neighbour and no positive right-hand side or supply has
+        an identity row and a zero residual ``min(0, -rhs)`` (nothing can reach it within the
+        stage), and so does a sink: they are left out of the factorisation, which on a window
+        around a thin lobe is most of the cells.
+        """
+        live = (h > 0.0) | (rhs > 0.0) | (self.q > 0.0)
+        near = live.copy()
+        near[self.left[live[self.right]]] = True
+        near[self.right[live[self.left]]] = True
+        near &= ~self.sink
+        a = self.newton_matrix(h, a_dt, fixed=fixed)
+        if near.all():
+            return spla.spsolve(a, -res)
+        dh = np.zeros_like(res)
+        idx = np.flatnonzero(near)
+        if idx.size:
+            dh[idx] = spla.spsolve(a[idx][:, idx].tocsc(), -res[idx])
+        return dh
+
     def solve_stage(self, h_start, rhs, a_dt, tol=1e-10, max_iter=60, continuation=3):
         """Solve ``h - a_dt F(h) = rhs`` with ``h >= 0`` from ``h_start`` (semismooth Newton).
 
@@ -315,7 +337,7 @@ class LubricationGrid:
             if norm < tol:
                 it -= 1
                 break
-            dh = spla.spsolve(self.newton_matrix(h, a_dt, fixed=h < g), -res)
+            dh = self._newton_step(h, a_dt, h < g, res, rhs)
             step = 1.0
             for _ in range(12):
                 h_new = np.maximum(h + step * dh, 0.0)
