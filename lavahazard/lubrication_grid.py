@@ -8,7 +8,8 @@ with ``q`` the vents' supply (m s-1). On a grid of square cells it is discretise
 fluxes: across the face between cells ``L`` and ``R`` the volume flux per unit width is
 ``K_f (S_L - S_R) / dx`` with ``K_f`` the mean of the two cells' mobilities, capped at the
 upwind cell's (:meth:`LubricationGrid._face_mobility`), so a dry cell beside a wet one is wetted,
-a dry bank is never drained, and a front advances by as many cells in a step as the physics asks. Each implicit stage is solved by Newton's method on the full
+a dry bank is never drained, and a front advances by as many cells in a step as the physics asks.
+Each implicit stage is solved by Newton's method on the full
 nonlinearity (the mobility at the new time level), so the step is bounded by accuracy only.
 
 The grid carries nothing between steps: the particles are deposited on it at the start of a step
@@ -55,7 +56,7 @@ POSITIVITY_SHARE = 1e-6
 
 @dataclass
 class CellGrid:
-    """A window of square cells, ``n_rows x n_cols`` of side ``dx`` (m), lower-left corner ``x0, y0``."""
+    """A window of ``n_rows x n_cols`` square cells of side ``dx`` (m), lower-left at ``x0, y0``."""
 
     x0: float
     y0: float
@@ -108,7 +109,7 @@ def _kernel_span(xp, yp, rad, x0, y0, dx, n_rows, n_cols):
 
 @nb.njit(**JIT)
 def _kernel_weight(xp, yp, rad, x0, y0, dx, i, j):
-    """Poly6 shape ``(1 - r^2 / rad^2)^3`` of the distance from a point to the centre of cell (j, i)."""
+    """Poly6 shape ``(1 - r^2 / rad^2)^3`` of the distance from a point to cell (j, i)'s centre."""
     ddx = x0 + (i + 0.5) * dx - xp
     ddy = y0 + (j + 0.5) * dx - yp
     q = 1.0 - (ddx * ddx + ddy * ddy) / (rad * rad)
@@ -274,7 +275,7 @@ class LubricationGrid:
         )
 
     def newton_matrix(self, h, a_dt, fixed=None):
-        """``I - a_dt dF/dh`` at ``h`` (CSC), with the rows of the sinks (and of ``fixed``) the identity."""
+        """``I - a_dt dF/dh`` at ``h`` (CSC), the sinks' (and ``fixed``'s) rows the identity."""
         hold = self.sink if fixed is None else (self.sink | fixed)
         n = h.size
         vals = np.concatenate([-a_dt * self._jacobian_entries(h), np.ones(n)])
@@ -348,7 +349,9 @@ class LubricationGrid:
                 step *= 0.5
             h, res, g, norm = h_new, res_new, g_new, norm_new
         if norm >= tol and continuation > 0:
-            h_c, info_c = self.solve_stage(h_start, rhs, a_dt / 8.0, tol, max_iter, continuation - 1)
+            h_c, info_c = self.solve_stage(
+                h_start, rhs, a_dt / 8.0, tol, max_iter, continuation - 1
+            )
             h, info = self.solve_stage(h_c, rhs, a_dt, tol, max_iter, 0)
             info["iterations"] += it + info_c["iterations"]
             return h, info

@@ -23,17 +23,22 @@ def _run(case, spacing, *extra):
     return sc, lh.simulate(sc)
 
 
-def test_implicit_constant_volume_front():
-    sc, ds = _run("constant_volume", 4.0)
+def _check_constant_volume(sc, ds):
+    """Moment fronts within 3 % of Huppert's, the budget exact, every solve converged."""
     volume = np.pi * 50.0**2 * 5.0
     exact = an.constant_volume_front(np.array(TIMES), volume, sc.lava.viscosity, sc.lava.density)
     for t, r_exact in zip(TIMES, exact):
         h = ds.lava_thickness_snapshots.sel(time=t).values
         r = an.moment_front(h, ds.x.values, ds.y.values, (200.0, 200.0), an.CONSTANT_VOLUME_MOMENT)
         assert r == pytest.approx(r_exact, rel=0.03), t
+    assert ds.attrs["volume_error"] <= 1e-12
+    assert ds.attrs["implicit_solve_max_residual"] <= 1e-6
+
+
+def test_implicit_constant_volume_front():
+    sc, ds = _run("constant_volume", 4.0)
+    _check_constant_volume(sc, ds)
     a = ds.attrs
-    assert a["volume_error"] <= 1e-12
-    assert a["implicit_solve_max_residual"] <= 1e-6
     # far fewer steps than the explicit solver needs for the same case (606 at 4 m)
     assert a["n_steps"] < 100
 
@@ -44,16 +49,9 @@ def test_grid_implicit_constant_volume_at_2m_takes_long_steps():
     explicit scheme's measured stability limit 0.8 l^2/D; 86 times the issue's l^2/(4D)); the
     50-fold target over the measured limit is reached only below 2 m (docs/performance.md)."""
     sc, ds = _run("constant_volume", 2.0)
-    volume = np.pi * 50.0**2 * 5.0
-    exact = an.constant_volume_front(np.array(TIMES), volume, sc.lava.viscosity, sc.lava.density)
-    for t, r_exact in zip(TIMES, exact):
-        h = ds.lava_thickness_snapshots.sel(time=t).values
-        r = an.moment_front(h, ds.x.values, ds.y.values, (200.0, 200.0), an.CONSTANT_VOLUME_MOMENT)
-        assert r == pytest.approx(r_exact, rel=0.03), t
+    _check_constant_volume(sc, ds)
     a = ds.attrs
     assert a["implicit_solve"] == "grid"
-    assert a["volume_error"] <= 1e-12
-    assert a["implicit_solve_max_residual"] <= 1e-6
     assert a["implicit_dt_over_explicit_limit_median"] >= 20.0
     assert a["n_steps"] < 30
 
