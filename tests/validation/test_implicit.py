@@ -43,11 +43,13 @@ def test_implicit_constant_volume_front():
     assert a["n_steps"] < 100
 
 
+@pytest.mark.slow
 def test_grid_implicit_constant_volume_at_2m_takes_long_steps():
     """The grid solve at 2 m (default tolerance 0.1): fronts within 3 % (measured +0.26 / +0.03
     / -0.88 %) with a median step 21.5 times min l^2/D over the uncapped steps (27 times the
     explicit scheme's measured stability limit 0.8 l^2/D; 86 times the issue's l^2/(4D)); the
-    50-fold target over the measured limit is reached only below 2 m (docs/performance.md)."""
+    50-fold target over the measured limit is reached only below 2 m (docs/performance.md).
+    Slow (50 s here): CI runs the same solve at 4 m (test_implicit_constant_volume_front)."""
     sc, ds = _run("constant_volume", 2.0)
     _check_constant_volume(sc, ds)
     a = ds.attrs
