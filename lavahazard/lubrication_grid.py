@@ -497,10 +497,11 @@ def advance(op, h_start, dt, tol=1e-8, max_shortfall=POSITIVITY_SHARE):
 
     The second stage's right-hand side ``h_0 + (1 - gamma) / gamma (h_1 - h_0)`` is negative
     in a cell the first stage drained of more than 41 % of its lava (``h_1 < 0.586 h_0``): the
-    second-order step then asks a dry cell for lava. If that shortfall
-    exceeds :data:`POSITIVITY_SHARE` of the volume, the step is taken by backward Euler
-    instead (first order, positive and conservative at any ``dt``), and the shortfall's share
-    is added to the error so that the step controller shortens the next try.
+    second-order step then asks a dry cell for lava, and the stage keeps the cell dry instead.
+    If that shortfall exceeds ``max_shortfall`` (:data:`POSITIVITY_SHARE`) of the volume, the step
+    is taken by backward Euler instead (first order, positive and conservative at any ``dt``).
+    Either way the shortfall's share is added to the error, so that the step controller shortens
+    the next try.
     """
     g = SDIRK_GAMMA
     keep = ~op.sink

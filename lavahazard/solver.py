@@ -636,12 +636,12 @@ class SPHSolver:
         """The implicit step with the heights solved on a background grid.
 
         The particles are deposited on cells one particle spacing wide (each spread over its
-        smoothing length), the
-        lubrication equation is advanced there by two-stage L-stable SDIRK with the vents' supply
-        (:func:`lavahazard.lubrication_grid.advance`), and the particles move by the volume that
-        crossed each face. The step is the longest whose local error estimate stays below
-        ``implicit_tolerance`` of the largest thickness. Returns ``(ux, uy, mob, dt)`` with ``u``
-        the step's mean velocity (displacement over ``dt``).
+        smoothing length), the lubrication equation is advanced there by two-stage L-stable
+        SDIRK with the vents' supply (:func:`lavahazard.lubrication_grid.advance`), and the
+        particles move along the mass-preserving map that the faces' volumes define
+        (:func:`lavahazard.lubrication_grid.transport`). The step is the longest whose local
+        error estimate stays below ``implicit_tolerance`` of the volume. Returns
+        ``(ux, uy, mob, dt)`` with ``u`` the step's mean velocity (displacement over ``dt``).
         """
         from .lubrication_grid import LubricationGrid, advance, deposit_kernel, fill_dry, transport
 
@@ -671,15 +671,20 @@ class SPHSolver:
         margin = max(getattr(self, "_grid_margin", GRID_MIN_MARGIN), reach_l + GRID_MIN_MARGIN)
         c = self.counters.extra
         rejected = False
+        window_margin = None
         for _ in range(40):
-            win, sink, bed = self._grid_window(cell, margin)
-            shape = (win.n_rows, win.n_cols)
-            args = (win.x0, win.y0, cell, win.n_rows, win.n_cols)
-            h0 = deposit_kernel(self.x, self.y, rad, self.volume / cell**2, *args, np.zeros(shape))
-            vc = deposit_kernel(self.x, self.y, rad, self.volume * coef_p, *args, np.zeros(shape))
-            vv = deposit_kernel(self.x, self.y, rad, self.volume, *args, np.zeros(shape))
-            wet = vv > 0.0
-            coef = fill_dry(vc / np.where(wet, vv, 1.0), wet, default_coef, margin)
+            if margin != window_margin:  # a retry with a shorter step keeps the window
+                window_margin = margin
+                win, sink, bed = self._grid_window(cell, margin)
+                shape = (win.n_rows, win.n_cols)
+                args = (win.x0, win.y0, cell, win.n_rows, win.n_cols)
+                h0 = deposit_kernel(self.x, self.y, rad, self.volume / cell**2, *args,
+                                    np.zeros(shape))  # fmt: skip
+                vc = deposit_kernel(self.x, self.y, rad, self.volume * coef_p, *args,
+                                    np.zeros(shape))  # fmt: skip
+                vv = deposit_kernel(self.x, self.y, rad, self.volume, *args, np.zeros(shape))
+                wet = vv > 0.0
+                coef = fill_dry(vc / np.where(wet, vv, 1.0), wet, default_coef, margin)
             supply = self._vent_supply(win, self.t, self.t + dt) / dt
             op = LubricationGrid(win, bed, coef, supply, sink)
             res = advance(op, h0.ravel(), dt, tol=nm.solver_tolerance)
@@ -978,8 +983,9 @@ class SPHSolver:
         else:
             self.counters.n_steps += 1
         new_x, new_y = self.emitter.emit(self.t, self.t + dt, self.x, self.y)
-        if new_x.size and getattr(self, "_grid_last", None) is not None:
-            new_x, new_y = self._follow_supply(new_x, new_y)
+        grid_last = self.__dict__.pop("_grid_last", None)  # this step's grid solve, if any
+        if new_x.size and grid_last is not None:
+            new_x, new_y = self._follow_supply(new_x, new_y, grid_last)
         if new_x.size:
             self._add(new_x, new_y, np.full(new_x.size, self.emitter.particle_volume))
             self.emitted_volume += new_x.size * self.emitter.particle_volume
@@ -988,16 +994,17 @@ class SPHSolver:
         self.prepare()
         return dt
 
-    def _follow_supply(self, x, y):
+    def _follow_supply(self, x, y, grid_last):
         """Move particles emitted during a grid implicit step as the supply they carry moved.
 
         Lava erupted at a time uniform in the step travelled for the rest of it: each new
         particle moves by a uniform random fraction of the step's displacement at its vent point.
+        ``grid_last`` is what the step's solve left: the operator, the faces' volumes, the start
+        and end heights and the median kernel radius (m).
         """
         from .lubrication_grid import transport
 
-        op, moved, h_start, h_end, rad = self._grid_last
-        self._grid_last = None
+        op, moved, h_start, h_end, rad = grid_last
         to_x, to_y = transport(op, x, y, np.full(x.size, rad), moved, h_start, h_end)
         f = self.emitter.rng.random(x.size)
         return x + f * (to_x - x), y + f * (to_y - y)
