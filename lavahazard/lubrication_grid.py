@@ -209,8 +209,6 @@ class LubricationGrid:
 
     def __init__(self, grid, bed, coefficient, supply, sink=None):
         self.grid = grid
-        self.bed = bed
-        self.supply = supply
         nr, nc = grid.n_rows, grid.n_cols
         self.shape = (nr, nc)
         idx = np.arange(nr * nc).reshape(nr, nc)
