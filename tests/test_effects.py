@@ -128,8 +128,15 @@ def _solidifying_flow(grid=None, vent_y=100.0):
     return sc, lh.simulate(sc, grid=grid)
 
 
-def test_solidification_budget_and_deposit():
-    sc, ds = _solidifying_flow()
+@pytest.fixture(scope="module")
+def solidified_flow():
+    """The solidifying flow on bare ground, run once for the tests that read it (a simulation
+    is deterministic: the same scene gives the same flow)."""
+    return _solidifying_flow()[1]
+
+
+def test_solidification_budget_and_deposit(solidified_flow):
+    ds = solidified_flow
     a = ds.attrs
     assert a["solidified_volume_m3"] > 0.5 * a["emitted_volume_m3"]
     total = a["active_volume_m3"] + a["outflow_volume_m3"] + a["solidified_volume_m3"]
@@ -142,12 +149,11 @@ def test_solidification_budget_and_deposit():
     )
 
 
-def test_a_second_eruption_flows_over_the_first_deposit():
+def test_a_second_eruption_flows_over_the_first_deposit(solidified_flow):
     """The same vent erupting again on the post-eruption terrain goes elsewhere than on bare ground."""
-    sc, first = _solidifying_flow()
+    first = bare = solidified_flow  # the first eruption is also the same one on bare ground
     new_ground = post_eruption_terrain(first)
     deposit = first.deposit_thickness.values > 0.1
-    _, bare = _solidifying_flow()  # same eruption on the original terrain, to compare with
     _, second = _solidifying_flow(grid=new_ground)
     on_deposit = (second.max_lava_thickness.values > 0.1) & deposit
     assert on_deposit.sum() > 10  # the second flow runs over the first deposit
