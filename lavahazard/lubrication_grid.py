@@ -53,6 +53,16 @@ ERROR_SMOOTHING_PASSES = 3
 # backward Euler instead (see advance).
 POSITIVITY_SHARE = 1e-6
 
+# Nonlinear Gauss-Seidel sweeps over the start of each implicit stage, one in each of the four
+# diagonal directions (see LubricationGrid.solve_stage). Measured on the first 2.4 hours of the
+# ten-day scene: Newton iterations 2500 -> 1015 (4 sweeps) -> 881 (8), LU factorisations
+# 1599 -> 560 -> 495, wall time 4.3 -> 2.7 -> 2.9 s.
+SMOOTHING_SWEEPS = 4
+
+# A Newton step with old LU factors (see LubricationGrid.solve_stage) must shrink the residual
+# at least this much, or the factors are renewed for the next step.
+CHORD_CONTRACTION = 0.25
+
 
 @dataclass
 class CellGrid:
@@ -181,6 +191,136 @@ def _face_terms(h, b, c, left, right):
 
 
 @nb.njit(**JIT)
+def _face_flux(hl, hr, bl, br, cl, cr):
+    """``K_f (S_L - S_R)`` across one face, ``K_f`` as in ``_face_terms``."""
+    d = (bl + hl) - (br + hr)
+    kl, kr = cl * hl**3, cr * hr**3
+    mean = 0.5 * (kl + kr)
+    k_up = kl if d >= 0.0 else kr
+    return (mean if mean <= k_up else k_up) * d
+
+
+@nb.njit(**JIT)
+def _cell_residual(hc, k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols):
+    """``G_k = h_k - a_dt F_k - rhs_k`` of cell ``k`` at height ``hc``.
+
+    The neighbours' heights are those of ``h`` (flattened, ``k = row * n_cols + col``).
+    """
+    row, col = k // n_cols, k % n_cols
+    out = 0.0
+    if col > 0:
+        out += _face_flux(hc, h[k - 1], b[k], b[k - 1], c[k], c[k - 1])
+    if col < n_cols - 1:
+        out += _face_flux(hc, h[k + 1], b[k], b[k + 1], c[k], c[k + 1])
+    if row > 0:
+        out += _face_flux(hc, h[k - n_cols], b[k], b[k - n_cols], c[k], c[k - n_cols])
+    if row < n_rows - 1:
+        out += _face_flux(hc, h[k + n_cols], b[k], b[k + n_cols], c[k], c[k + n_cols])
+    return hc - a_dt * q[k] + a_dt_inv_dx2 * out - rhs[k]
+
+
+@nb.njit(**JIT)
+def _relax_cell(k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols):
+    """The height of cell ``k`` that solves its own equation, the neighbours held.
+
+    ``0`` where ``G_k(0) >= 0`` (the complementarity condition), else the root of ``G_k``
+    (bracketed, then false position with the Illinois modification).
+    """
+    args = (k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols)
+    g_lo = _cell_residual(0.0, *args)
+    if g_lo >= 0.0:
+        return 0.0
+    lo = 0.0
+    hi = max(h[k], -g_lo, 1e-6)
+    g_hi = _cell_residual(hi, *args)
+    for _ in range(200):  # G_k grows at least as fast as h_k: a root is bracketed
+        if g_hi >= 0.0:
+            break
+        lo, g_lo = hi, g_hi
+        hi *= 2.0
+        g_hi = _cell_residual(hi, *args)
+    x = hi
+    side = 0
+    for _ in range(60):
+        x = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+        g = _cell_residual(x, *args)
+        if g == 0.0 or hi - lo <= 1e-13 * hi:
+            break
+        if g < 0.0:
+            lo, g_lo = x, g
+            if side == -1:
+                g_hi *= 0.5
+            side = -1
+        else:
+            hi, g_hi = x, g
+            if side == 1:
+                g_lo *= 0.5
+            side = 1
+    return x
+
+
+@nb.njit(**JIT)
+def _gauss_seidel(h, b, c, rhs, q, hold, a_dt, inv_dx2, n_rows, n_cols, sweeps):
+    """Nonlinear Gauss-Seidel sweeps of the stage equations, in place on ``h`` (flattened).
+
+    Each cell in turn takes the height that solves its own equation given its neighbours'
+    latest heights (:func:`_relax_cell`); sweep ``s`` runs along the rows and columns in the
+    direction ``s % 4`` (+x+y, -x+y, +x-y, -x-y), so four sweeps carry a front's lava across
+    as many cells as it must cross in any direction. Cells in ``hold`` and dry cells that
+    neither a wet neighbour, a positive right-hand side nor a supply can wet are skipped.
+    """
+    a_dt_inv_dx2 = a_dt * inv_dx2
+    for s in range(sweeps):
+        back_x = s % 2 == 1
+        back_y = (s // 2) % 2 == 1
+        for rr in range(n_rows):
+            row = n_rows - 1 - rr if back_y else rr
+            for cc in range(n_cols):
+                col = n_cols - 1 - cc if back_x else cc
+                k = row * n_cols + col
+                if hold[k]:
+                    continue
+                if h[k] <= 0.0 and rhs[k] <= 0.0 and q[k] <= 0.0:
+                    reached = (
+                        (col > 0 and h[k - 1] > 0.0)
+                        or (col < n_cols - 1 and h[k + 1] > 0.0)
+                        or (row > 0 and h[k - n_cols] > 0.0)
+                        or (row < n_rows - 1 and h[k + n_cols] > 0.0)
+                    )
+                    if not reached:
+                        continue
+                h[k] = _relax_cell(k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols)
+    return h
+
+
+@nb.njit(**JIT)
+def _newton_values(h, b, c, left, right, a_dt_inv_dx2, hold, slot, nnz):
+    """The CSC values of ``I - a_dt dF/dh`` in the pattern of ``LubricationGrid.__init__``.
+
+    ``slot`` maps the entries (L,L), (L,R), (R,L), (R,R) of every face, then the diagonal, to
+    their place; rows in ``hold`` keep only their diagonal 1.
+    """
+    kf, dkf_l, dkf_r, ds = _face_terms(h, b, c, left, right)
+    m = left.shape[0]
+    n = h.shape[0]
+    data = np.zeros(nnz)
+    for f in range(m):
+        i, j = left[f], right[f]
+        # flux f leaves L and enters R: dF_L = -df / dx2, dF_R = +df / dx2
+        df_dl = (dkf_l[f] * ds[f] + kf[f]) * a_dt_inv_dx2
+        df_dr = (dkf_r[f] * ds[f] - kf[f]) * a_dt_inv_dx2
+        if not hold[i]:
+            data[slot[f]] += df_dl
+            data[slot[m + f]] += df_dr
+        if not hold[j]:
+            data[slot[2 * m + f]] -= df_dl
+            data[slot[3 * m + f]] -= df_dr
+    for k in range(n):
+        data[slot[4 * m + k]] += 1.0
+    return data
+
+
+@nb.njit(**JIT)
 def _divergence(flux, left, right, q, inv_dx2):
     """``q`` minus the net outflow of each cell, ``(sum out - sum in) / dx^2``."""
     out = q.copy()
@@ -276,35 +416,54 @@ class LubricationGrid:
         """``I - a_dt dF/dh`` at ``h`` (CSC), the sinks' (and ``fixed``'s) rows the identity."""
         hold = self.sink if fixed is None else (self.sink | fixed)
         n = h.size
-        vals = np.concatenate([-a_dt * self._jacobian_entries(h), np.ones(n)])
-        m = 4 * self.left.size
-        vals[:m][hold[self._rows[:m]]] = 0.0
-        data = np.bincount(self._slot, weights=vals, minlength=self._indices.size)
+        data = _newton_values(
+            h, self.b, self.c, self.left, self.right, a_dt * self.inv_dx2, hold, self._slot,
+            self._indices.size,
+        )  # fmt: skip
         return sp.csc_matrix((data, self._indices, self._indptr), shape=(n, n))
 
-    def _newton_step(self, h, a_dt, fixed, res, rhs):
-        """Solve the Newton system for the step ``dh``, on the cells that can change only.
+    def live_cells(self, h, rhs):
+        """The cells a stage can change (bool, flattened).
 
-        A cell that is dry, has no wet neighbour and no positive right-hand side or supply has
-        an identity row and a zero residual ``min(0, -rhs)`` (nothing can reach it within the
-        stage), and so does a sink: they are left out of the factorisation, which on a window
-        around a thin lobe is most of the cells.
+        Those wet, with a positive right-hand side or supply, and their four neighbours, sinks
+        excluded. Every other cell has an identity row in the Newton matrix and a zero residual
+        ``min(0, -rhs)``: nothing can reach it within the stage. On a window around a thin lobe
+        they are most of the cells, and they are left out of the factorisation.
         """
         live = (h > 0.0) | (rhs > 0.0) | (self.q > 0.0)
         near = live.copy()
         near[self.left[live[self.right]]] = True
         near[self.right[live[self.left]]] = True
         near &= ~self.sink
-        a = self.newton_matrix(h, a_dt, fixed=fixed)
-        if near.all():
-            return spla.spsolve(a, -res)
-        dh = np.zeros_like(res)
-        idx = np.flatnonzero(near)
-        if idx.size:
-            dh[idx] = spla.spsolve(a[idx][:, idx].tocsc(), -res[idx])
-        return dh
+        return near
 
-    def solve_stage(self, h_start, rhs, a_dt, tol=1e-10, max_iter=60, continuation=3):
+    def factorise(self, h, a_dt, fixed, cells):
+        """The LU factors of ``I - a_dt dF/dh`` at ``h`` on the ``cells`` (bool mask) only.
+
+        ``fixed`` rows (and the sinks') are identity rows. Returns a :class:`NewtonFactor`.
+        """
+        a = self.newton_matrix(h, a_dt, fixed=fixed)
+        idx = np.flatnonzero(cells).astype(np.int32)
+        if idx.size == 0:
+            return NewtonFactor(cells, idx, a_dt, None)
+        new_index = np.full(cells.size, -1, dtype=np.int32)
+        new_index[idx] = np.arange(idx.size, dtype=np.int32)
+        data, indices, indptr = _csc_submatrix(a.data, a.indices, a.indptr, idx, new_index)
+        sub = sp.csc_matrix((data, indices, indptr), shape=(idx.size, idx.size))
+        # the pattern is symmetric and the matrix near diagonally dominant: a symmetric minimum
+        # degree ordering and a diagonal pivot unless it is below a tenth of its column's
+        # largest entry (SuperLU's symmetric mode; 1.6 ms against COLAMD's 2.0 ms for the
+        # ~550-cell systems of the ten-day scene, docs/performance.md)
+        lu = spla.splu(
+            sub, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
+            options={"SymmetricMode": True},
+        )  # fmt: skip
+        return NewtonFactor(cells, idx, a_dt, lu)
+
+    def solve_stage(
+        self, h_start, rhs, a_dt, tol=1e-10, max_iter=80, continuation=3, factor=None,
+        smoothing_sweeps=SMOOTHING_SWEEPS,
+    ):  # fmt: skip
         """Solve ``h - a_dt F(h) = rhs`` with ``h >= 0`` from ``h_start`` (semismooth Newton).
 
         The stage is the complementarity problem ``h >= 0``, ``G(h) = h - a_dt F(h) - rhs >= 0``,
@@ -312,9 +471,27 @@ class LubricationGrid:
         stage's ``rhs`` can be negative in a cell the first stage emptied), the cell stays dry
         and the shortfall is not drawn from its neighbours. Newton's method runs on the residual
         ``min(h, G)`` (Qi and Sun 1993), rows where ``h < G`` held at ``h = 0``, with a
-        backtracking line search. Returns ``(h, info)`` with the iterations and the final
-        residual relative to the largest ``|rhs|`` and the lava the dry cells could not give
-        (``sum max(G, 0)``, m, summed over cells).
+        backtracking line search.
+
+        Newton's method on this degenerate equation wets one ring of dry cells per iteration
+        (``K = c h^3`` and its derivative vanish in a dry cell: the linearisation carries no
+        flux out of a cell that is dry now), so a front that must advance ``n`` cells in the
+        stage would take at least ``n`` iterations. The start is therefore first relaxed by
+        ``smoothing_sweeps`` nonlinear Gauss-Seidel sweeps (:func:`_gauss_seidel`, each cell
+        solving its own equation, in alternating directions), which carry the front across the
+        cells it must cross, and leave Newton's method the long-wave part that sweeps resolve
+        slowly.
+
+        The LU factors of the Newton matrix are kept while they converge (a simplified, or
+        chord, Newton iteration: a solve with old factors costs a few per cent of a new
+        factorisation): they are renewed when a step with them reduces the residual by less
+        than :data:`CHORD_CONTRACTION`, when the cells that can change are no longer among those
+        factorised, and never reused for a different ``a_dt``. ``factor`` (a
+        :class:`NewtonFactor`, e.g. from the previous stage) starts the iteration.
+
+        Returns ``(h, info)`` with the iterations, the factorisations, the final residual
+        relative to the largest ``|rhs|``, the lava the dry cells could not give
+        (``sum max(G, 0)``, m, summed over cells) and the last factors (``"factor"``).
 
         Where Newton's method does not converge from ``h_start`` (very long steps: the problem
         nears the degenerate steady state), the stage is solved first for ``a_dt / 8`` and the
@@ -324,6 +501,11 @@ class LubricationGrid:
         rhs = np.where(keep, rhs, 0.0)
         h = np.where(keep, np.maximum(h_start, 0.0), 0.0)
         scale = max(float(np.abs(rhs).max()), 1e-30)
+        if smoothing_sweeps:
+            _gauss_seidel(
+                h, self.b, self.c, rhs, self.q, self.sink, a_dt, self.inv_dx2, *self.shape,
+                smoothing_sweeps,
+            )  # fmt: skip
 
         def residual(hh):
             g = hh - a_dt * self.rate(hh) - rhs
@@ -332,19 +514,29 @@ class LubricationGrid:
         res, g = residual(h)
         norm = float(np.abs(res).max()) / scale
         it = 0
+        factorisations = 0
+        fresh_needed = factor is None or factor.a_dt != a_dt
         for it in range(1, max_iter + 1):
             if norm < tol:
                 it -= 1
                 break
-            dh = self._newton_step(h, a_dt, h < g, res, rhs)
+            cells = self.live_cells(h, rhs)
+            fresh = fresh_needed or not factor.covers(cells)
+            if fresh:
+                factor = self.factorise(h, a_dt, h < g, cells)
+                factorisations += 1
+            dh = factor.solve(-res)
             step = 1.0
-            for _ in range(12):
+            for _ in range(12 if fresh else 1):
                 h_new = np.maximum(h + step * dh, 0.0)
                 res_new, g_new = residual(h_new)
                 norm_new = float(np.abs(res_new).max()) / scale
                 if norm_new < norm or step < 1e-3:
                     break
                 step *= 0.5
+            fresh_needed = norm_new > CHORD_CONTRACTION * norm
+            if not fresh and norm_new >= norm:
+                continue  # old factors failed: renew them at the same iterate
             h, res, g, norm = h_new, res_new, g_new, norm_new
         if norm >= tol and continuation > 0:
             h_c, info_c = self.solve_stage(
@@ -352,10 +544,82 @@ class LubricationGrid:
             )
             h, info = self.solve_stage(h_c, rhs, a_dt, tol, max_iter, 0)
             info["iterations"] += it + info_c["iterations"]
+            info["factorisations"] += factorisations + info_c["factorisations"]
             return h, info
         clipped = float(np.sum(np.maximum(g[keep], 0.0)))
         h[~keep] = 0.0
-        return h, {"iterations": it, "residual": norm, "clipped": clipped}
+        info = {
+            "iterations": it,
+            "factorisations": factorisations,
+            "residual": norm,
+            "clipped": clipped,
+            "factor": factor,
+        }
+        return h, info
+
+
+@dataclass
+class NewtonFactor:
+    """LU factors of a Newton matrix restricted to some cells (see ``LubricationGrid.factorise``).
+
+    Attributes
+    ----------
+    cells : ndarray of bool
+        The cells factorised (flattened window); ``index`` their flat indices.
+    a_dt : float
+        The stage's ``a dt`` (s) the matrix was built for.
+    lu : scipy.sparse.linalg.SuperLU or None
+        None where no cell can change.
+    """
+
+    cells: np.ndarray
+    index: np.ndarray
+    a_dt: float
+    lu: object
+
+    def covers(self, cells):
+        """Whether every cell of the mask ``cells`` is among those factorised."""
+        return not np.any(cells & ~self.cells)
+
+    def solve(self, b):
+        """The solution of the system with right-hand side ``b`` (flattened).
+
+        Zero outside the factorised cells.
+        """
+        x = np.zeros_like(b)
+        if self.lu is not None:
+            x[self.index] = self.lu.solve(b[self.index])
+        return x
+
+
+@nb.njit(**JIT)
+def _csc_submatrix(data, indices, indptr, keep, new_index):
+    """The CSC arrays of the square submatrix on the (sorted) indices ``keep``.
+
+    ``new_index`` maps an old index to its position in ``keep``, -1 where not kept; the row
+    indices stay sorted within each column.
+    """
+    m = keep.shape[0]
+    ptr = np.zeros(m + 1, dtype=np.int32)
+    for jj in range(m):
+        c = keep[jj]
+        count = 0
+        for k in range(indptr[c], indptr[c + 1]):
+            if new_index[indices[k]] >= 0:
+                count += 1
+        ptr[jj + 1] = ptr[jj] + count
+    rows = np.empty(ptr[m], dtype=np.int32)
+    vals = np.empty(ptr[m])
+    for jj in range(m):
+        c = keep[jj]
+        pos = ptr[jj]
+        for k in range(indptr[c], indptr[c + 1]):
+            r = new_index[indices[k]]
+            if r >= 0:
+                rows[pos] = r
+                vals[pos] = data[k]
+                pos += 1
+    return vals, rows, ptr
 
 
 def face_fields(op, values):
@@ -468,6 +732,8 @@ class StageResult:
         step may have misplaced, with ``e = (I - gamma dt J)^-1 dt (1 - gamma) (F_1 - F_2)``.
     iterations : int
         Newton iterations of all stages.
+    factorisations : int
+        LU factorisations of all stages (the other iterations reuse factors).
     residual : float
         The largest final relative residual of the stages.
     backward_euler : bool
@@ -480,6 +746,7 @@ class StageResult:
     moved: np.ndarray
     error: float
     iterations: int
+    factorisations: int
     residual: float
     backward_euler: bool
     shortfall: float
@@ -507,29 +774,40 @@ def advance(op, h_start, dt, tol=1e-8, max_shortfall=POSITIVITY_SHARE):
     f1_rate = (h1 - h_start) / (g * dt)
     rhs = h_start + dt * (1.0 - g) * f1_rate
     guess = np.maximum(h1 + (1.0 - g) / g * (h1 - h_start), 0.0)
-    h2, i2 = op.solve_stage(guess, rhs, g * dt, tol=tol)
+    # both stages solve with the matrix form I - gamma dt J: the first's factors start the second
+    h2, i2 = op.solve_stage(guess, rhs, g * dt, tol=tol, factor=i1["factor"])
     f2_rate = (h2 - rhs) / (g * dt)
     # Shampine's filter: the raw estimate also holds the stiff, short-wave part of the heights
     # (particle noise in the deposit) that the L-stable stages damp correctly in one step; the
-    # solve with I - gamma dt J removes it and leaves the error of the resolved flow.
+    # solve with I - gamma dt J removes it and leaves the error of the resolved flow. The second
+    # stage's last factors serve (J near h2), unless the estimate reaches cells they leave out.
     raw = np.where(keep, dt * (1.0 - g) * (f1_rate - f2_rate), 0.0)
-    filtered = spla.spsolve(op.newton_matrix(h2, g * dt), raw).reshape(op.shape)
+    factor = i2["factor"]
+    support = raw != 0.0
+    if factor is None or not factor.covers(support):
+        cells = op.live_cells(h2, rhs) | support
+        factor = op.factorise(h2, g * dt, None, cells)
+        i2["factorisations"] += 1
+    filtered = factor.solve(raw).reshape(op.shape)
     for _ in range(ERROR_SMOOTHING_PASSES):
         filtered = _box_sum(filtered) / 9.0
     volume = max(float(np.sum(h_start[keep])) + dt * float(np.sum(op.q[keep])), 1e-30)
     err = float(np.sum(np.abs(filtered))) / volume
     iterations = i1["iterations"] + i2["iterations"]
+    factorisations = i1["factorisations"] + i2["factorisations"]
     residual = max(i1["residual"], i2["residual"])
     shortfall = i2["clipped"] / volume
     if shortfall <= max_shortfall:
         moved = dt * ((1.0 - g) * op.fluxes(h1) + g * op.fluxes(h2))
         return StageResult(
-            h2.reshape(op.shape), moved, err + shortfall, iterations, residual, False, shortfall
-        )
+            h2.reshape(op.shape), moved, err + shortfall, iterations, factorisations, residual,
+            False, shortfall,
+        )  # fmt: skip
     hb, ib = op.solve_stage(h1, h_start, dt, tol=tol)
     return StageResult(
         hb.reshape(op.shape), dt * op.fluxes(hb), err + shortfall,
-        iterations + ib["iterations"], max(residual, ib["residual"]), True, shortfall,
+        iterations + ib["iterations"], factorisations + ib["factorisations"],
+        max(residual, ib["residual"]), True, shortfall,
     )  # fmt: skip
 
 

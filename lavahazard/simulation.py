@@ -363,6 +363,7 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
             implicit_solve_iterations=extra.get("solve_iterations", 0),
             implicit_solve_iterations_per_step=extra.get("solve_iterations", 0)
             / max(extra["implicit_steps"], 1),
+            implicit_solve_factorisations=extra.get("solve_factorisations", 0),
             implicit_solve_max_residual=extra.get("solve_max_residual", 0.0),
             implicit_backward_euler_steps=extra.get("backward_euler_steps", 0),
             implicit_rejected_steps=extra.get("rejected_steps", 0),

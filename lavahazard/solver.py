@@ -689,6 +689,7 @@ class SPHSolver:
             op = LubricationGrid(win, bed, coef, supply, sink)
             res = advance(op, h0.ravel(), dt, tol=nm.solver_tolerance)
             c["solve_iterations"] = c.get("solve_iterations", 0) + res.iterations
+            c["solve_factorisations"] = c.get("solve_factorisations", 0) + res.factorisations
             c["solve_max_residual"] = max(c.get("solve_max_residual", 0.0), res.residual)
             c["backward_euler_steps"] = c.get("backward_euler_steps", 0) + int(res.backward_euler)
             if self._grid_reaches_edge(res.h_end, sink) and margin < max(shape):

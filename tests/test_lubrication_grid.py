@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import lavahazard.lubrication_grid as lg
 from lavahazard.lubrication_grid import (
     CellGrid,
     LubricationGrid,
@@ -19,7 +20,7 @@ def _op(h_shape, bed=None, coef=1.0, supply=None, sink=None, dx=1.0):
     g = CellGrid(0.0, 0.0, dx, nr, nc)
     bed = np.zeros(h_shape) if bed is None else bed
     supply = np.zeros(h_shape) if supply is None else supply
-    return LubricationGrid(g, bed, np.full(h_shape, coef), supply, sink)
+    return LubricationGrid(g, bed, np.broadcast_to(coef, h_shape).astype(float), supply, sink)
 
 
 def test_deposit_keeps_the_sum_and_the_centroid():
@@ -78,6 +79,52 @@ def test_jacobian_matches_finite_differences_and_rate_conserves():
     fd = np.column_stack([(op.rate(h + eps * e) - op.rate(h - eps * e)) / (2 * eps)
                           for e in np.eye(42)])  # fmt: skip
     assert np.allclose(j, fd, rtol=1e-6, atol=1e-8)
+    # the Newton matrix (assembled apart, in Numba) is I - a J, held rows the identity
+    a = 0.7
+    hold = np.zeros(42, dtype=bool)
+    hold[[3, 20]] = True
+    expect = np.eye(42) - a * j
+    expect[hold] = np.eye(42)[hold]
+    assert np.allclose(op.newton_matrix(h, a, fixed=hold).toarray(), expect, rtol=1e-12, atol=1e-14)
+
+
+def test_cell_residual_is_the_stage_residual():
+    """The Gauss-Seidel sweeps' per-cell equation is the stage's ``G = h - a F(h) - rhs``."""
+    rng = np.random.default_rng(5)
+    shape = (5, 6)
+    supply = np.zeros(shape)
+    supply[2, 3] = 0.2
+    op = _op(shape, bed=rng.normal(0.0, 0.5, shape), coef=rng.uniform(0.1, 1.0, shape),
+             supply=supply)  # fmt: skip
+    h = rng.uniform(0.0, 2.0, 30)
+    h[[0, 7, 11]] = 0.0
+    rhs = rng.uniform(-0.2, 1.0, 30)
+    a = 0.3
+    g = h - a * op.rate(h) - rhs
+    cell = [lg._cell_residual(h[k], k, h, op.b, op.c, rhs, op.q, a, a * op.inv_dx2, *shape)
+            for k in range(30)]  # fmt: skip
+    assert np.allclose(cell, g, rtol=1e-12, atol=1e-13)
+
+
+def test_gauss_seidel_sweeps_converge_to_the_newton_solution():
+    """Sweeps alone, many of them, reach the stage's solution found by Newton's method without
+    them (a dam break spreading over dry cells on a slope); with the default sweeps first,
+    Newton's method reaches it in fewer iterations."""
+    shape = (6, 9)
+    bed = np.tile(-0.3 * np.arange(9.0), (6, 1))
+    op = _op(shape, bed=bed, coef=0.5)
+    h0 = np.zeros(shape)
+    h0[2:4, 1:3] = 2.0
+    h0 = h0.ravel()
+    a = 4.0
+    ref, info = op.solve_stage(h0, h0, a, tol=1e-13, smoothing_sweeps=0)
+    assert info["residual"] < 1e-13 and (ref > 0).sum() > 8  # the front crossed cells
+    h = h0.copy()
+    lg._gauss_seidel(h, op.b, op.c, h0, op.q, op.sink, a, op.inv_dx2, *shape, 4000)
+    assert np.allclose(h, ref, rtol=1e-6, atol=1e-9)
+    smoothed, info_s = op.solve_stage(h0, h0, a, tol=1e-13)
+    assert np.allclose(smoothed, ref, rtol=1e-9, atol=1e-12)
+    assert info_s["iterations"] < info["iterations"]
 
 
 def test_stage_solves_the_complementarity_problem():
