@@ -54,9 +54,9 @@ ERROR_SMOOTHING_PASSES = 3
 POSITIVITY_SHARE = 1e-6
 
 # Nonlinear Gauss-Seidel sweeps over the start of each implicit stage, one in each of the four
-# diagonal directions (see LubricationGrid.solve_stage). Measured on the first 2.4 hours of the
-# ten-day scene: Newton iterations 2500 -> 1015 (4 sweeps) -> 881 (8), LU factorisations
-# 1599 -> 560 -> 495, wall time 4.3 -> 2.7 -> 2.9 s.
+# diagonal directions (see LubricationGrid.solve_stage). Measured on the first 12 hours of the
+# ten-day scene (dev VM): 0 / 4 / 8 / 16 sweeps, Newton iterations 13332 / 6349 / 4728 / 3481,
+# LU factorisations 8401 / 3163 / 2431 / 2137, wall time 27.4 / 16.9 / 19.8 / 22.3 s.
 SMOOTHING_SWEEPS = 4
 
 # A Newton step with old LU factors (see LubricationGrid.solve_stage) must shrink the residual
@@ -190,17 +190,17 @@ def _face_terms(h, b, c, left, right):
     return kf, dkf_l, dkf_r, ds
 
 
-@nb.njit(**JIT)
+@nb.njit(inline="always", **JIT)
 def _face_flux(hl, hr, bl, br, cl, cr):
     """``K_f (S_L - S_R)`` across one face, ``K_f`` as in ``_face_terms``."""
     d = (bl + hl) - (br + hr)
-    kl, kr = cl * hl**3, cr * hr**3
+    kl, kr = cl * hl * hl * hl, cr * hr * hr * hr  # products: pow() doubled the sweeps' time
     mean = 0.5 * (kl + kr)
     k_up = kl if d >= 0.0 else kr
     return (mean if mean <= k_up else k_up) * d
 
 
-@nb.njit(**JIT)
+@nb.njit(inline="always", **JIT)
 def _cell_residual(hc, k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols):
     """``G_k = h_k - a_dt F_k - rhs_k`` of cell ``k`` at height ``hc``.
 
@@ -223,28 +223,51 @@ def _cell_residual(hc, k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols):
 def _relax_cell(k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols):
     """The height of cell ``k`` that solves its own equation, the neighbours held.
 
-    ``0`` where ``G_k(0) >= 0`` (the complementarity condition), else the root of ``G_k``
-    (bracketed, then false position with the Illinois modification).
+    ``0`` where ``G_k(0) >= 0`` (the complementarity condition), else the root of ``G_k``,
+    bracketed from the current height, then by false position with the Illinois modification to
+    a residual of 1e-10 of the height (the sweeps only prepare Newton's start). ``G_k`` has
+    kinks where a face's mobility switches between the mean and the upwind cell's: Newton's
+    method took 19.6 evaluations per cell there, false position from ``[0, h]`` 6.8.
     """
-    args = (k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols)
-    g_lo = _cell_residual(0.0, *args)
-    if g_lo >= 0.0:
+    g0 = _cell_residual(0.0, k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols)
+    if g0 >= 0.0:
         return 0.0
-    lo = 0.0
-    hi = max(h[k], -g_lo, 1e-6)
-    g_hi = _cell_residual(hi, *args)
-    for _ in range(200):  # G_k grows at least as fast as h_k: a root is bracketed
-        if g_hi >= 0.0:
-            break
-        lo, g_lo = hi, g_hi
-        hi *= 2.0
-        g_hi = _cell_residual(hi, *args)
+    lo, g_lo = 0.0, g0
+    x0 = h[k]
+    g_x = (
+        _cell_residual(x0, k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols)
+        if x0 > 0.0
+        else g0
+    )
+    if x0 > 0.0 and abs(g_x) <= 1e-10 * x0:
+        return x0
+    if x0 > 0.0 and g_x >= 0.0:  # the root is below the current height: step down to it
+        hi, g_hi = x0, g_x
+        trial = 0.8 * x0
+        for _ in range(30):
+            g_t = _cell_residual(trial, k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols)
+            if g_t < 0.0:
+                lo, g_lo = trial, g_t
+                break
+            hi, g_hi = trial, g_t
+            trial *= 0.5
+    else:  # above it (or the cell is dry): step up from it
+        if x0 > 0.0:
+            lo, g_lo = x0, g_x
+        hi = max(1.25 * x0, -g0, 1e-6)
+        g_hi = _cell_residual(hi, k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols)
+        for _ in range(200):  # G_k grows at least as fast as h_k: a root is bracketed
+            if g_hi >= 0.0:
+                break
+            lo, g_lo = hi, g_hi
+            hi *= 2.0
+            g_hi = _cell_residual(hi, k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols)
     x = hi
     side = 0
-    for _ in range(60):
+    for _ in range(100):
         x = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
-        g = _cell_residual(x, *args)
-        if g == 0.0 or hi - lo <= 1e-13 * hi:
+        g = _cell_residual(x, k, h, b, c, rhs, q, a_dt, a_dt_inv_dx2, n_rows, n_cols)
+        if abs(g) <= 1e-10 * x or hi - lo <= 1e-10 * hi:
             break
         if g < 0.0:
             lo, g_lo = x, g

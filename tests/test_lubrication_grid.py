@@ -101,8 +101,8 @@ def test_cell_residual_is_the_stage_residual():
     rhs = rng.uniform(-0.2, 1.0, 30)
     a = 0.3
     g = h - a * op.rate(h) - rhs
-    cell = [lg._cell_residual(h[k], k, h, op.b, op.c, rhs, op.q, a, a * op.inv_dx2, *shape)
-            for k in range(30)]  # fmt: skip
+    args = (h, op.b, op.c, rhs, op.q, a, a * op.inv_dx2, *shape)
+    cell = np.array([lg._cell_residual(h[k], k, *args) for k in range(30)])
     assert np.allclose(cell, g, rtol=1e-12, atol=1e-13)
 
 
