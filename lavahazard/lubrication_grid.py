@@ -680,14 +680,45 @@ def transport(op, x, y, radius, flux_time_integral, h_start, h_end, max_move=0.5
     Returns the new positions ``(x, y)`` (m).
     """
     nr, nc = op.shape
-    fx, fy = face_fields(op, flux_time_integral / op.grid.dx)
-    cell_x = 0.5 * (fx[:, :-1] + fx[:, 1:])
-    cell_y = 0.5 * (fy[:-1, :] + fy[1:, :])
+    cell_x, cell_y = _cell_centred(op, flux_time_integral / op.grid.dx)
     g = op.grid
     return _moser_paths(
         x, y, radius, cell_x, cell_y, h_start.reshape(nr, nc), h_end.reshape(nr, nc),
         g.x0, g.y0, g.dx, max_move,
     )  # fmt: skip
+
+
+def _cell_centred(op, face_values):
+    """Per cell, the means of a per-face quantity over its west/east and south/north faces."""
+    fx, fy = face_fields(op, face_values)
+    return 0.5 * (fx[:, :-1] + fx[:, 1:]), 0.5 * (fy[:-1, :] + fy[1:, :])
+
+
+def velocity(op, x, y, radius, h):
+    """The lava's depth-mean velocity (m s-1) at points, from the grid's fluxes at heights ``h``.
+
+    Per cell the face fluxes' means over ``h`` (as in :func:`transport`, with the instantaneous
+    fluxes for the face volumes), gathered to each point with the weights of
+    :func:`deposit_kernel` at ``radius`` (m). It is the velocity the grid solve moves the lava
+    with at ``h`` (the particles' own SPH velocity after a long step reflects their disorder,
+    not the flow). Returns ``(ux, uy)``.
+    """
+    nr, nc = op.shape
+    cell_x, cell_y = _cell_centred(op, op.fluxes(h) / op.grid.dx)
+    g = op.grid
+    hh = h.reshape(nr, nc)
+    return _gather_velocity(x, y, radius, cell_x, cell_y, hh, g.x0, g.y0, g.dx)
+
+
+@nb.njit(**JIT)
+def _gather_velocity(x, y, radius, px, py, h, x0, y0, dx):
+    """``(px, py) / h`` per cell gathered to the points (see :func:`velocity`)."""
+    n = x.shape[0]
+    ux = np.zeros(n)
+    uy = np.zeros(n)
+    for p in range(n):
+        ux[p], uy[p] = _moser_velocity(x[p], y[p], radius[p], 0.0, px, py, h, h, x0, y0, dx)
+    return ux, uy
 
 
 @nb.njit(**JIT)

@@ -643,15 +643,19 @@ class SPHSolver:
         error estimate stays below ``implicit_tolerance`` of the volume. Returns
         ``(ux, uy, mob, dt)`` with ``u`` the step's mean velocity (displacement over ``dt``).
         """
-        from .lubrication_grid import LubricationGrid, advance, deposit_kernel, fill_dry, transport
+        from .lubrication_grid import (
+            LubricationGrid,
+            advance,
+            deposit_kernel,
+            fill_dry,
+            transport,
+            velocity,
+        )  # fmt: skip
 
         nm, lava = self.numerics, self.lava
         n = self.n
         terrain = self._sample(self.x, self.y)
         sgx, sgy, mob = self._surface(self.x, self.y, self.thickness, terrain)
-        # the lubrication law's range is judged on the instantaneous velocity at the step's
-        # start (the step's mean velocity, displacement over dt, hides a fast collapse)
-        self._reynolds_velocity = (-mob * sgx, -mob * sgy)
         if nm.max_dt is not None:
             dt_cap = min(dt_cap, nm.max_dt)
         diff = mob * self.thickness
@@ -716,6 +720,11 @@ class SPHSolver:
                 "particle spacing"
             )
         h_start, h_end = h0.ravel(), res.h_end.ravel()
+        # the lubrication law's range is judged on the grid's instantaneous velocity at the
+        # step's start: the step's mean velocity (displacement over dt) hides a fast collapse,
+        # and the particles' SPH velocity after a long step reflects their disorder (619 m/s
+        # at the 2 m constant-flux vent, where the grid's lava moves at centimetres a second)
+        self._reynolds_velocity = velocity(op, self.x, self.y, rad, h_start)
         new_x, new_y = transport(op, self.x, self.y, rad, res.moved, h_start, h_end)
         dxp, dyp = new_x - self.x, new_y - self.y
         # the window for the next step: wide enough for this step's moves, twice over
