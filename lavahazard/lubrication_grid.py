@@ -697,11 +697,11 @@ def _cell_centred(op, face_values):
 def velocity(op, x, y, radius, h):
     """The lava's depth-mean velocity (m s-1) at points, from the grid's fluxes at heights ``h``.
 
-    Per cell the face fluxes' means over ``h`` (as in :func:`transport`, with the instantaneous
-    fluxes for the face volumes), gathered to each point with the weights of
-    :func:`deposit_kernel` at ``radius`` (m). It is the velocity the grid solve moves the lava
-    with at ``h`` (the particles' own SPH velocity after a long step reflects their disorder,
-    not the flow). Returns ``(ux, uy)``.
+    The volume flux per unit width (cell-centred means of the face fluxes, as in
+    :func:`transport`) and the height are both gathered to each point with the weights of
+    :func:`deposit_kernel` at ``radius`` (m); the velocity is their ratio (momentum over mass:
+    a front cell just wetted, whose own ``q / h`` is unbounded, weighs by its small height).
+    Returns ``(ux, uy)``.
     """
     nr, nc = op.shape
     cell_x, cell_y = _cell_centred(op, op.fluxes(h) / op.grid.dx)
@@ -711,13 +711,27 @@ def velocity(op, x, y, radius, h):
 
 
 @nb.njit(**JIT)
-def _gather_velocity(x, y, radius, px, py, h, x0, y0, dx):
-    """``(px, py) / h`` per cell gathered to the points (see :func:`velocity`)."""
+def _gather_velocity(x, y, radius, qx, qy, h, x0, y0, dx):
+    """``sum w q / sum w h`` over each point's kernel (see :func:`velocity`)."""
+    n_rows, n_cols = h.shape
     n = x.shape[0]
     ux = np.zeros(n)
     uy = np.zeros(n)
     for p in range(n):
-        ux[p], uy[p] = _moser_velocity(x[p], y[p], radius[p], 0.0, px, py, h, h, x0, y0, dx)
+        i0, i1, j0, j1 = _kernel_span(x[p], y[p], radius[p], x0, y0, dx, n_rows, n_cols)
+        sx = 0.0
+        sy = 0.0
+        sh = 0.0
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                w = _kernel_weight(x[p], y[p], radius[p], x0, y0, dx, i, j)
+                if w > 0.0:
+                    sx += w * qx[j, i]
+                    sy += w * qy[j, i]
+                    sh += w * h[j, i]
+        if sh > 0.0:
+            ux[p] = sx / sh
+            uy[p] = sy / sh
     return ux, uy
 
 

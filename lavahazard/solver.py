@@ -720,12 +720,13 @@ class SPHSolver:
                 "particle spacing"
             )
         h_start, h_end = h0.ravel(), res.h_end.ravel()
-        # the lubrication law's range is judged on the grid's instantaneous velocity at the
-        # step's start: the step's mean velocity (displacement over dt) hides a fast collapse,
-        # and the particles' SPH velocity after a long step reflects their disorder (619 m/s
-        # at the 2 m constant-flux vent, where the grid's lava moves at centimetres a second)
-        self._reynolds_velocity = velocity(op, self.x, self.y, rad, h_start)
         new_x, new_y = transport(op, self.x, self.y, rad, res.moved, h_start, h_end)
+        # the lubrication law's range is judged on the grid's instantaneous velocity at the
+        # step's end: the step's mean velocity (displacement over dt) hides a fast collapse;
+        # the particles' SPH velocity after a long step reflects their disorder, and so does
+        # the grid's at the step's start, where lava just erupted sits as a spike on the vent
+        # (619 and 207 m/s at the 2 m constant-flux vent, where the lava moves at cm/s)
+        self._reynolds_velocity = velocity(op, new_x, new_y, rad, h_end)
         dxp, dyp = new_x - self.x, new_y - self.y
         # the window for the next step: wide enough for this step's moves, twice over
         reach = float(np.max(np.hypot(dxp, dyp), initial=0.0)) / cell

@@ -243,3 +243,15 @@ def test_fill_dry_extends_by_rings():
     assert out[2, 2] == 4.0 and out[1, 1] == 4.0 and out[3, 2] == 4.0
     assert out[0, 0] == -1.0  # beyond one ring: the default
     assert np.all(fill_dry(v, wet, -1.0, 2) == 4.0)
+
+
+def test_velocity_is_the_lubrication_velocity_on_a_uniform_sheet():
+    """A 1 m sheet on a 0.1 slope, c = 2: q = c h^3 s per unit width, u = q / h = 0.2 m/s
+    downslope (hand calculation), at points away from the window's closed edges."""
+    shape = (7, 12)
+    bed = np.tile(-0.1 * np.arange(12.0) * 2.0, (7, 1))  # cells 2 m wide: slope 0.1 along +x
+    op = _op(shape, bed=bed, coef=2.0, dx=2.0)
+    h = np.ones(84)
+    ux, uy = lg.velocity(op, np.array([11.0, 13.0]), np.array([7.0, 6.5]), np.array([3.0, 3.0]), h)
+    assert np.allclose(ux, 0.2, rtol=1e-12)
+    assert np.allclose(uy, 0.0, atol=1e-14)
