@@ -58,9 +58,8 @@ def test_grid_implicit_constant_volume_at_2m_takes_long_steps():
     assert a["n_steps"] < 30
 
 
-@pytest.mark.slow
-def test_implicit_constant_flux_front():
-    sc, ds = _run("constant_flux", 4.0)
+def _check_constant_flux(sc, ds):
+    """Moment fronts within 5 % of Huppert's, the budget exact."""
     moment = an.constant_flux_profile()[1]
     exact = an.constant_flux_front(np.array(TIMES), 10.0, sc.lava.viscosity, sc.lava.density)
     for t, r_exact in zip(TIMES, exact):
@@ -68,6 +67,31 @@ def test_implicit_constant_flux_front():
         r = an.moment_front(h, ds.x.values, ds.y.values, (250.0, 250.0), moment)
         assert r == pytest.approx(r_exact, rel=0.05), t
     assert ds.attrs["volume_error"] <= 1e-12
+
+
+@pytest.mark.slow
+def test_implicit_constant_flux_front():
+    _check_constant_flux(*_run("constant_flux", 4.0))
+
+
+#: The explicit scheme's measured stability limit, in units of min l^2/D (docs/performance.md).
+EXPLICIT_STABLE = 0.8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("case", "spacing"), [("constant_volume", 1.0), ("constant_flux", 2.0)])
+def test_grid_implicit_steps_are_50_times_the_explicit_limit(case, spacing):
+    """Issue 6's first acceptance: both validations within their tolerances with a median step
+    at least 50 times the explicit scheme's measured stability limit (0.8 min l^2/D), over the
+    steps not cut by an output time. Measured (benchmarks/implicit_huppert.py): constant volume
+    at 1 m, 76.9 min l^2/D (96 limits), fronts +0.19 / -0.17 / -0.31 %, 20 steps, 128 s here;
+    constant flux at 2 m, 159 (199 limits), +0.27 / +0.48 / +0.19 %, 32 steps, 30 s. The ratio
+    grows as 1/l^2: at 2 m the constant-volume release reaches 27 limits only (its last steps
+    are as long as the output intervals)."""
+    sc, ds = _run(case, spacing)
+    check = _check_constant_volume if case == "constant_volume" else _check_constant_flux
+    check(sc, ds)
+    assert ds.attrs["implicit_dt_over_explicit_limit_median"] >= 50.0 * EXPLICIT_STABLE
 
 
 @pytest.mark.parametrize("dt", [600.0, 3600.0])
