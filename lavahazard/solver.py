@@ -711,7 +711,10 @@ class SPHSolver:
                 break
             c["rejected_steps"] = c.get("rejected_steps", 0) + 1
             rejected = True
-            dt = max(dt * min(max(0.9 / math.sqrt(ratio), 0.1), 0.9), min(floor, dt))
+            # the retry from the error as if first order: near fronts and freezing lobes the
+            # estimate falls about as dt (0.114, 0.101, 0.094 at 121, 103, 92 s on the ten-day
+            # scene), and the second-order rule, 0.9 / sqrt(ratio), took up to three tries
+            dt = max(dt * min(max(0.9 / ratio, 0.1), 0.9), min(floor, dt))
         if rejected and dt < self.dt_floor and dt < dt_cap:
             raise SolverError(
                 f"implicit time step collapsed to {dt:.3e} s (floor {self.dt_floor:.3e} s) "
