@@ -30,6 +30,7 @@ https://doi.org/10.1017/S0022112082001797
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -353,6 +354,32 @@ def _divergence(flux, left, right, q, inv_dx2):
     return out
 
 
+@functools.lru_cache(maxsize=16)
+def _window_pattern(n_rows, n_cols):
+    """Faces and the Newton matrix's sparsity pattern of a window of ``n_rows x n_cols`` cells.
+
+    Returns ``(left, right, rows, cols, slot, indices, indptr)``: the faces as (left/lower cell,
+    right/upper cell) index pairs; the entries (L,L), (L,R), (R,L), (R,R) of every face and then
+    the diagonal, as row and column indices, each one's place in the CSC arrays, and the CSC
+    pattern. It depends on the shape only, and a run's windows keep their shape for many steps:
+    computed once per shape (the sort is O(n log n) in the window's cells). The arrays are
+    shared: read only.
+    """
+    n = n_rows * n_cols
+    idx = np.arange(n).reshape(n_rows, n_cols)
+    left = np.concatenate([idx[:, :-1].ravel(), idx[:-1, :].ravel()])
+    right = np.concatenate([idx[:, 1:].ravel(), idx[1:, :].ravel()])
+    diag = np.arange(n)
+    rows = np.concatenate([left, left, right, right, diag])
+    cols = np.concatenate([left, right, left, right, diag])
+    keys, slot = np.unique(cols * n + rows, return_inverse=True)
+    indices = (keys % n).astype(np.int32)
+    indptr = np.searchsorted(keys // n, np.arange(n + 1)).astype(np.int32)
+    for a in (left, right, rows, cols, slot, indices, indptr):
+        a.setflags(write=False)
+    return left, right, rows, cols, slot, indices, indptr
+
+
 class LubricationGrid:
     """The discrete operator ``F(h) = div(K(h) grad(b + h)) + q`` on a :class:`CellGrid`.
 
@@ -374,25 +401,15 @@ class LubricationGrid:
         self.grid = grid
         nr, nc = grid.n_rows, grid.n_cols
         self.shape = (nr, nc)
-        idx = np.arange(nr * nc).reshape(nr, nc)
-        # faces as (left/lower cell, right/upper cell) index pairs
-        self.left = np.concatenate([idx[:, :-1].ravel(), idx[:-1, :].ravel()])
-        self.right = np.concatenate([idx[:, 1:].ravel(), idx[1:, :].ravel()])
+        self.left, self.right, self._rows, self._cols, self._slot, self._indices, self._indptr = (
+            _window_pattern(nr, nc)
+        )
         self.n_x_faces = nr * (nc - 1)
         self.c = coefficient.ravel()
         self.sink = np.zeros(nr * nc, dtype=bool) if sink is None else sink.ravel()
         self.b = bed.ravel()
         self.q = supply.ravel()
         self.inv_dx2 = 1.0 / grid.dx**2
-        # the Newton matrix's sparsity (four entries per face and the diagonal), in CSC order,
-        # computed once: each solve then only sums its values into place
-        n = nr * nc
-        diag = np.arange(n)
-        self._rows = np.concatenate([self.left, self.left, self.right, self.right, diag])
-        self._cols = np.concatenate([self.left, self.right, self.left, self.right, diag])
-        keys, self._slot = np.unique(self._cols * n + self._rows, return_inverse=True)
-        self._indices = (keys % n).astype(np.int32)
-        self._indptr = np.searchsorted(keys // n, np.arange(n + 1)).astype(np.int32)
 
     def _face_mobility(self, h):
         """Per face: ``K_f``, its derivatives in ``h_L`` and ``h_R``, and ``S_L - S_R``.
@@ -841,7 +858,10 @@ def advance(op, h_start, dt, tol=1e-8, max_shortfall=POSITIVITY_SHARE):
     h1, i1 = op.solve_stage(h_start, h_start, g * dt, tol=tol)
     f1_rate = (h1 - h_start) / (g * dt)
     rhs = h_start + dt * (1.0 - g) * f1_rate
-    guess = np.maximum(h1 + (1.0 - g) / g * (h1 - h_start), 0.0)
+    # the second stage starts from the first's heights: the linear extrapolation to the step's
+    # end (h0 + (h1 - h0) / gamma) overshoots at fronts and in freezing lobes (day 6 of the
+    # ten-day scene, 2.4 h: 1945 LU factorisations from it, 1008 from h1)
+    guess = h1
     # both stages solve with the matrix form I - gamma dt J: the first's factors start the second
     h2, i2 = op.solve_stage(guess, rhs, g * dt, tol=tol, factor=i1["factor"])
     f2_rate = (h2 - rhs) / (g * dt)
