@@ -319,7 +319,7 @@ def _gauss_seidel(h, b, c, rhs, q, hold, a_dt, inv_dx2, n_rows, n_cols, sweeps):
 
 @nb.njit(**JIT)
 def _newton_values(h, b, c, left, right, a_dt_inv_dx2, hold, slot, nnz):
-    """The CSC values of ``I - a_dt dF/dh`` in the pattern of ``LubricationGrid.__init__``.
+    """The CSC values of ``I - a_dt dF/dh`` in the pattern of :func:`_window_pattern`.
 
     ``slot`` maps the entries (L,L), (L,R), (R,L), (R,R) of every face, then the diagonal, to
     their place; rows in ``hold`` keep only their diagonal 1.

@@ -650,12 +650,12 @@ class SPHSolver:
             fill_dry,
             transport,
             velocity,
-        )  # fmt: skip
+        )
 
         nm, lava = self.numerics, self.lava
         n = self.n
         terrain = self._sample(self.x, self.y)
-        sgx, sgy, mob = self._surface(self.x, self.y, self.thickness, terrain)
+        _, _, mob = self._surface(self.x, self.y, self.thickness, terrain)
         if nm.max_dt is not None:
             dt_cap = min(dt_cap, nm.max_dt)
         diff = mob * self.thickness
@@ -724,11 +724,11 @@ class SPHSolver:
             )
         h_start, h_end = h0.ravel(), res.h_end.ravel()
         new_x, new_y = transport(op, self.x, self.y, rad, res.moved, h_start, h_end)
-        # the lubrication law's range is judged on the grid's instantaneous velocity at the
-        # step's end: the step's mean velocity (displacement over dt) hides a fast collapse;
-        # the particles' SPH velocity after a long step reflects their disorder, and so does
-        # the grid's at the step's start, where lava just erupted sits as a spike on the vent
-        # (619 and 207 m/s at the 2 m constant-flux vent, where the lava moves at cm/s)
+        # the lubrication law's range is judged on the grid's velocity at the step's end, where
+        # the solve leaves the lava: the particles' SPH velocity after a long step reflects their
+        # disorder, and the grid's at the step's start sees the lava just erupted as a spike on
+        # the vent (619 and 207 m/s at the 2 m constant-flux vent: false advisories, 7.9 % and
+        # 7.6 % of the volume; none from the step's end)
         self._reynolds_velocity = velocity(op, new_x, new_y, rad, h_end)
         dxp, dyp = new_x - self.x, new_y - self.y
         # the window for the next step: wide enough for this step's moves, twice over
