@@ -361,9 +361,9 @@ def _window_pattern(n_rows, n_cols):
     Returns ``(left, right, rows, cols, slot, indices, indptr)``: the faces as (left/lower cell,
     right/upper cell) index pairs; the entries (L,L), (L,R), (R,L), (R,R) of every face and then
     the diagonal, as row and column indices, each one's place in the CSC arrays, and the CSC
-    pattern. It depends on the shape only, and a run's windows keep their shape for many steps:
-    computed once per shape (the sort is O(n log n) in the window's cells). The arrays are
-    shared: read only.
+    pattern. It depends on the shape only, and a run's windows often come back to a shape (41
+    shapes over 86 steps on day 6 of the ten-day scene): computed once per shape (the sort is
+    O(n log n) in the window's cells). The arrays are shared: read only.
     """
     n = n_rows * n_cols
     idx = np.arange(n).reshape(n_rows, n_cols)
