@@ -84,7 +84,7 @@ def test_grid_implicit_steps_are_50_times_the_explicit_limit(case, spacing):
     """Issue 6's first acceptance: both validations within their tolerances with a median step
     at least 50 times the explicit scheme's measured stability limit (0.8 min l^2/D), over the
     steps not cut by an output time. Measured (benchmarks/implicit_huppert.py): constant volume
-    at 1 m, 76.9 min l^2/D (96 limits), fronts +0.19 / -0.17 / -0.31 %, 20 steps, 128 s here;
+    at 1 m, 76.9 min l^2/D (96 limits), fronts +0.19 / -0.17 / -0.31 %, 20 steps, 102-128 s here;
     constant flux at 2 m, 159 (199 limits), +0.27 / +0.48 / +0.19 %, 32 steps, 30 s. The ratio
     grows as 1/l^2: at 2 m the constant-volume release reaches 27 limits only (its last steps
     are as long as the output intervals)."""
