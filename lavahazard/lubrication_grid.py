@@ -6,7 +6,7 @@ The thin-layer (Stokes-limit) equation the particles obey is a nonlinear diffusi
 
 with ``q`` the vents' supply (m s-1). On a grid of square cells it is discretised with two-point
 fluxes: across the face between cells ``L`` and ``R`` the volume flux per unit width is
-``K_f (S_L - S_R) / dx`` with ``K_f`` the mean of the two cells' mobilities, capped at the
+``K_f (S_L - S_R) / dx`` with ``K_f`` the mean of the two cells' mobilities, capped at twice the
 upwind cell's (:meth:`LubricationGrid._face_mobility`), so a dry cell beside a wet one is wetted,
 a dry bank is never drained, and a front advances by as many cells in a step as the physics asks.
 Each implicit stage is solved by Newton's method on the full
@@ -63,6 +63,15 @@ SMOOTHING_SWEEPS = 4
 # A Newton step with old LU factors (see LubricationGrid.solve_stage) must shrink the residual
 # at least this much, or the factors are renewed for the next step.
 CHORD_CONTRACTION = 0.25
+
+# The face mobility is the mean of its two cells' but at most this many times the upwind
+# cell's (see LubricationGrid._face_mobility). A cap of 1 (the upwind cell's alone where the
+# lava flows from thin to thick) made the scheme first order in the bulk of a slope current,
+# which thickens towards its front: box on a 10-degree slope, 2 m cells, no particles, front
+# and centroid -3.40 / -4.52 % against Huppert (1982, Nature), cap 2 -2.00 / -2.58 %, cap 4
+# -1.99 / -2.50 %, the mean alone -1.97 / -2.43 % but a drained bank (lava from dry cells); the
+# 1-D thin-layer reference on 0.25 m cells: -1.67 / -2.68 %.
+MOBILITY_CAP = 2.0
 
 
 @dataclass
@@ -180,13 +189,13 @@ def _face_terms(h, b, c, left, right):
         d = (b[i] + hl) - (b[j] + hr)
         up_left = d >= 0.0
         mean = 0.5 * (kl + kr)
-        k_up = kl if up_left else kr
+        k_up = MOBILITY_CAP * (kl if up_left else kr)
         if mean <= k_up:
             kf[f], dkf_l[f], dkf_r[f] = mean, 0.5 * dkl, 0.5 * dkr
         elif up_left:
-            kf[f], dkf_l[f], dkf_r[f] = kl, dkl, 0.0
+            kf[f], dkf_l[f], dkf_r[f] = k_up, MOBILITY_CAP * dkl, 0.0
         else:
-            kf[f], dkf_l[f], dkf_r[f] = kr, 0.0, dkr
+            kf[f], dkf_l[f], dkf_r[f] = k_up, 0.0, MOBILITY_CAP * dkr
         ds[f] = d
     return kf, dkf_l, dkf_r, ds
 
@@ -197,7 +206,7 @@ def _face_flux(hl, hr, bl, br, cl, cr):
     d = (bl + hl) - (br + hr)
     kl, kr = cl * hl * hl * hl, cr * hr * hr * hr  # products: pow() doubled the sweeps' time
     mean = 0.5 * (kl + kr)
-    k_up = kl if d >= 0.0 else kr
+    k_up = MOBILITY_CAP * (kl if d >= 0.0 else kr)
     return (mean if mean <= k_up else k_up) * d
 
 
@@ -414,13 +423,16 @@ class LubricationGrid:
     def _face_mobility(self, h):
         """Per face: ``K_f``, its derivatives in ``h_L`` and ``h_R``, and ``S_L - S_R``.
 
-        ``K_f = min((K_L + K_R) / 2, K_up)`` with ``K = c h^3`` each cell's own mobility and
-        ``K_up`` that of the cell with the higher surface (the one the lava leaves): the mean
-        where lava flows from thick to thin (a front cell wets the dry one beside it), never
-        more than the upwind cell has, so a dry cell never loses lava (the mean alone would let
-        a dry cell on a bank above the lava drain lava it does not have) and the flux still
-        vanishes with the surface gradient (a lake at rest stays at rest). ``K_f`` is continuous
-        in ``h``: the upwind side switches where ``S_L = S_R`` and the flux is zero.
+        ``K_f = min((K_L + K_R) / 2, 2 K_up)`` (:data:`MOBILITY_CAP`) with ``K = c h^3`` each
+        cell's own mobility and ``K_up`` that of the cell with the higher surface (the one the
+        lava leaves): the mean (second order) where lava flows from thick to thin (a front cell
+        wets the dry one beside it) and where it flows into a cell up to ``3^(1/3) = 1.44``
+        times as thick (a slope current thickens towards its front), never more than twice the
+        upwind cell's, so a drying cell's outflow vanishes with its height cubed and a dry cell
+        never loses lava (the mean alone would let a dry cell on a bank above the lava drain
+        lava it does not have); the flux still vanishes with the surface gradient (a lake at
+        rest stays at rest). ``K_f`` is continuous in ``h``: the upwind side switches where
+        ``S_L = S_R`` and the flux is zero.
         """
         return _face_terms(h, self.b, self.c, self.left, self.right)
 

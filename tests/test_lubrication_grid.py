@@ -255,3 +255,38 @@ def test_velocity_is_the_lubrication_velocity_on_a_uniform_sheet():
     ux, uy = lg.velocity(op, np.array([11.0, 13.0]), np.array([7.0, 6.5]), np.array([3.0, 3.0]), h)
     assert np.allclose(ux, 0.2, rtol=1e-12)
     assert np.allclose(uy, 0.0, atol=1e-14)
+
+
+def test_slope_current_matches_the_thin_layer_reference():
+    """The grid's heights alone (no particles), a box released on a 10-degree slope, 2 m cells:
+    front and centroid at 3600 s against the 1-D thin-layer solution on 0.25 m cells
+    (:func:`lavahazard.accuracy.thin_layer_1d`, both measured as the accuracy sweep does).
+
+    The face mobility is the mean of the two cells' where lava flows from thin to thick, as in
+    the bulk of a slope current (thickening towards its front): capped at the upwind cell's
+    alone, the grid's current lagged, front -3.33 % and centroid -4.04 % against -1.67 % and
+    -2.68 % (cap 2: -1.81 % and -2.02 %)."""
+    import math
+
+    from lavahazard.accuracy import _DENSITY, _GRAVITY, _VISCOSITY, InclinedPlane
+
+    case = InclinedPlane()
+    ref = case.reference_errors()
+    dx = 2.0
+    nc = int((case.upslope_x + 1.6 * case.front(case.duration) + 20.0) / dx)
+    cx = (np.arange(nc) + 0.5) * dx
+    bed = -math.tan(math.radians(case.slope_deg)) * cx[None, :]
+    op = _op((1, nc), bed=bed, coef=_DENSITY * _GRAVITY / (3.0 * _VISCOSITY), dx=dx)
+    h = np.where((cx > case.upslope_x) & (cx < case.upslope_x + case.length), case.thickness, 0.0)
+    t, dt = 0.0, 1.0
+    while t < case.duration:
+        d = min(dt, case.duration - t)
+        res = advance(op, h, d)
+        if res.error > 0.1:
+            dt = 0.5 * d
+            continue
+        h, t, dt = res.h_end.ravel(), t + d, 1.5 * d
+    got = case._score(cx - case.upslope_x, h)
+    assert h.sum() * dx == pytest.approx(case.length * case.thickness, rel=1e-12)
+    assert got["slope_front_err"] == pytest.approx(ref["slope_front_err"], abs=0.005)
+    assert got["slope_centroid_err"] == pytest.approx(ref["slope_centroid_err"], abs=0.01)
