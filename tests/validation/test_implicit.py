@@ -43,6 +43,23 @@ def test_implicit_constant_volume_front():
     assert a["n_steps"] < 100
 
 
+def test_grid_implicit_slope_current_keeps_pace_with_the_thin_layer_reference():
+    """The accuracy sweep's inclined plane (a box on a 10-degree slope, 2 m) with the grid
+    implicit step: front and centroid against the 1-D thin-layer solution (0.25 m cells).
+
+    Measured: front -3.85 % and centroid -2.13 % of Huppert's similarity solution, the
+    reference -1.67 % and -2.68 %. With the face mobility capped at the upwind cell's alone
+    (before session 7) the current was slow throughout: -5.2 % and -4.9 %. The front's
+    remaining 2.2 % lag is the particles' (the grid alone: -2.00 %)."""
+    from lavahazard import accuracy as acc
+
+    case = acc.InclinedPlane()
+    ref = case.reference_errors()
+    got, _ = acc._run_case(case, {"particle_spacing": 2.0, "integrator": "implicit"})
+    assert got["slope_front_err"] == pytest.approx(ref["slope_front_err"], abs=0.03)
+    assert got["slope_centroid_err"] == pytest.approx(ref["slope_centroid_err"], abs=0.015)
+
+
 @pytest.mark.slow
 def test_grid_implicit_constant_volume_at_2m_takes_long_steps():
     """The grid solve at 2 m (default tolerance 0.1): fronts within 3 % (measured +0.26 / +0.03
