@@ -73,6 +73,11 @@ CHORD_CONTRACTION = 0.25
 # 1-D thin-layer reference on 0.25 m cells: -1.67 / -2.68 %.
 MOBILITY_CAP = 2.0
 
+# A Newton step that raises the residual is still taken (the residual is not smooth: the min,
+# the mobility's cap; a non-monotone step gets past a kink), but not beyond this many times
+# the smallest residual of the stage so far: the stage stalls instead (see solve_stage).
+ASCENT_BOUND = 10.0
+
 
 @dataclass
 class CellGrid:
@@ -548,16 +553,15 @@ class LubricationGrid:
         Where Newton's method does not converge from ``h_start`` (very long steps: the problem
         nears the degenerate steady state), the stage is solved first for ``a_dt / 8`` and the
         result used as the start (continuation in the step, at most ``continuation`` levels).
+        The iteration stops early, unconverged, where its residual grows past
+        :data:`ASCENT_BOUND` times the smallest so far or SuperLU meets a singular matrix; the
+        sweeps' result is dropped where it raised the residual. An unconverged stage reports
+        its residual, and the caller rejects the step.
         """
         keep = ~self.sink
         rhs = np.where(keep, rhs, 0.0)
         h = np.where(keep, np.maximum(h_start, 0.0), 0.0)
         scale = max(float(np.abs(rhs).max()), 1e-30)
-        if smoothing_sweeps:
-            _gauss_seidel(
-                h, self.b, self.c, rhs, self.q, self.sink, a_dt, self.inv_dx2, *self.shape,
-                smoothing_sweeps,
-            )  # fmt: skip
 
         def residual(hh):
             g = hh - a_dt * self.rate(hh) - rhs
@@ -565,8 +569,24 @@ class LubricationGrid:
 
         res, g = residual(h)
         norm = float(np.abs(res).max()) / scale
+        if smoothing_sweeps:
+            swept = h.copy()
+            _gauss_seidel(
+                swept, self.b, self.c, rhs, self.q, self.sink, a_dt, self.inv_dx2, *self.shape,
+                smoothing_sweeps,
+            )  # fmt: skip
+            res_s, g_s = residual(swept)
+            norm_s = float(np.abs(res_s).max()) / scale
+            # each cell solves its equation with its neighbours' heights held, whether or not
+            # they hold the lava it asks of them: on steep slopes with long steps a chain of
+            # dry cells can so fill itself, and the sweeps diverge (5 m particles on the
+            # ten-day scene: residual 0.7 -> 3e3 after four sweeps). Newton then starts from
+            # the stage's start instead.
+            if norm_s <= norm:
+                h, res, g, norm = swept, res_s, g_s, norm_s
         it = 0
         factorisations = 0
+        best = norm
         fresh_needed = factor is None or factor.a_dt != a_dt
         for it in range(1, max_iter + 1):
             if norm < tol:
@@ -575,20 +595,33 @@ class LubricationGrid:
             cells = self.live_cells(h, rhs)
             fresh = fresh_needed or not factor.covers(cells)
             if fresh:
-                factor = self.factorise(h, a_dt, h < g, cells)
+                try:
+                    factor = self.factorise(h, a_dt, h < g, cells)
+                except RuntimeError:  # SuperLU: an exactly singular matrix
+                    factor = None
+                    break
                 factorisations += 1
             dh = factor.solve(-res)
             step = 1.0
+            merit = float(res @ res)
+            # the residual is not smooth (the min, the mobility's cap): a step descends when it
+            # lowers the largest or the summed-square residual (600 random stages on steep,
+            # rough beds, 5 m cells, a dt 10-1000 s: 13 stall, 19 with the largest alone)
             for _ in range(12 if fresh else 1):
                 h_new = np.maximum(h + step * dh, 0.0)
                 res_new, g_new = residual(h_new)
                 norm_new = float(np.abs(res_new).max()) / scale
-                if norm_new < norm or step < 1e-3:
+                descent = norm_new < norm or float(res_new @ res_new) < merit  # False if NaN
+                if descent:
                     break
                 step *= 0.5
             fresh_needed = norm_new > CHORD_CONTRACTION * norm
-            if not fresh and norm_new >= norm:
-                continue  # old factors failed: renew them at the same iterate
+            if not descent:
+                if not fresh:
+                    continue  # old factors failed: renew them at the same iterate
+                if not norm_new <= ASCENT_BOUND * best:  # also NaN
+                    break  # the iterates run away: the stage stalls
+            best = min(best, norm_new)
             h, res, g, norm = h_new, res_new, g_new, norm_new
         if norm >= tol and continuation > 0:
             h_c, info_c = self.solve_stage(

@@ -290,3 +290,34 @@ def test_slope_current_matches_the_thin_layer_reference():
     assert h.sum() * dx == pytest.approx(case.length * case.thickness, rel=1e-12)
     assert got["slope_front_err"] == pytest.approx(ref["slope_front_err"], abs=0.005)
     assert got["slope_centroid_err"] == pytest.approx(ref["slope_centroid_err"], abs=0.01)
+
+
+def test_stage_converges_where_the_sweeps_diverge():
+    """Steep, rough slopes and long stages, where the Gauss-Seidel sweeps alone can diverge
+    (each cell draws lava its upslope neighbour, held, does not have: a chain of dry cells
+    fills itself, the residual up to 100 times the start's): each stage still converges to the
+    complementarity solution, the volume kept. (Where the sweeps ran away on a real scene, and
+    Newton's iterates after them, see test_grid_implicit_on_the_ten_day_cone_at_5m.)"""
+    rng = np.random.default_rng(0)
+    diverged = 0
+    for _ in range(40):
+        nr, nc = int(rng.integers(1, 6)), int(rng.integers(8, 30))
+        x = (np.arange(nc) + 0.5) * 5.0
+        bed = -rng.uniform(0.1, 0.8) * x[None, :] + rng.normal(0, rng.uniform(0, 1), (nr, nc))
+        h0 = np.where(rng.random((nr, nc)) < 0.3, rng.uniform(0, 0.5, (nr, nc)), 0.0).ravel()
+        op = _op((nr, nc), bed=bed, coef=rng.uniform(1, 10), dx=5.0)
+        a = 10 ** rng.uniform(0, 3)
+
+        def norm(hh):
+            g = hh - a * op.rate(hh) - h0
+            return np.abs(np.minimum(hh, g)).max() / h0.max()
+
+        swept = h0.copy()
+        lg._gauss_seidel(swept, op.b, op.c, h0, op.q, op.sink, a, op.inv_dx2, nr, nc, 4)
+        diverged += norm(swept) > norm(h0)
+        h, info = op.solve_stage(h0, h0, a, tol=1e-10)
+        assert np.all(np.isfinite(h)) and np.all(h >= 0.0)
+        assert info["residual"] < 1e-10 and norm(h) < 1e-9
+        # no sinks, closed window: the stage only moves lava (dry cells ask nothing here)
+        assert h.sum() == pytest.approx(h0.sum() + info["clipped"], rel=1e-9)
+    assert diverged >= 3  # the cases do exercise the guard

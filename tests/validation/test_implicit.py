@@ -60,6 +60,25 @@ def test_grid_implicit_slope_current_keeps_pace_with_the_thin_layer_reference():
     assert got["slope_centroid_err"] == pytest.approx(ref["slope_centroid_err"], abs=0.015)
 
 
+def test_grid_implicit_on_the_ten_day_cone_at_5m():
+    """The ten-day scene's first half hour with 5 m particles (steep flanks, cooling lava,
+    steps of up to 180 s): before session 7 the Gauss-Seidel sweeps of one stage filled a chain
+    of dry cells on the flank (residual 0.7 -> 3e3), Newton's iterates ran away from there
+    (heights to 1e183) and SuperLU stopped on a singular matrix, between 0.3 and 0.5 h."""
+    sc = lh.Scenario.from_toml(ROOT / "scenarios" / "ten_day_eruption.toml").with_overrides(
+        ["run.duration=1800", "run.output_times=[]", "numerics.integrator=implicit",
+         "numerics.particle_spacing=5.0"]
+    )  # fmt: skip
+    ds = lh.simulate(sc)
+    a = ds.attrs
+    assert a["simulated_time_s"] == pytest.approx(1800.0)
+    assert a["volume_error"] <= 1e-12
+    assert a["emitted_volume_m3"] > 1000.0
+    for v in ("lava_thickness", "max_lava_thickness"):
+        vals = ds[v].values
+        assert np.all(np.isfinite(vals[~np.isnan(vals)]))
+
+
 @pytest.mark.slow
 def test_grid_implicit_constant_volume_at_2m_takes_long_steps():
     """The grid solve at 2 m (default tolerance 0.1): fronts within 3 % (measured +0.26 / +0.03
