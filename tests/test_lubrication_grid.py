@@ -308,7 +308,7 @@ def test_stage_converges_where_the_sweeps_diverge():
         op = _op((nr, nc), bed=bed, coef=rng.uniform(1, 10), dx=5.0)
         a = 10 ** rng.uniform(0, 3)
 
-        def norm(hh):
+        def norm(hh, op=op, a=a, h0=h0):
             g = hh - a * op.rate(hh) - h0
             return np.abs(np.minimum(hh, g)).max() / h0.max()
 
