@@ -75,8 +75,10 @@ MOBILITY_CAP = 2.0
 
 # A Newton step that raises the residual is still taken (the residual is not smooth: the min,
 # the mobility's cap; a non-monotone step gets past a kink), but not beyond this many times
-# the smallest residual of the stage so far: the stage stalls instead (see solve_stage).
-ASCENT_BOUND = 10.0
+# the smallest residual of the stage so far: the stage stalls instead (see solve_stage). The
+# ten-day scene at 5 m ran away from 1.7e3 to 5e5, 2.6e27, ..., to NaN heights. The same
+# bound applies to the Gauss-Seidel sweeps' result.
+ASCENT_BOUND = 1.0e3
 
 
 @dataclass
@@ -580,9 +582,11 @@ class LubricationGrid:
             # each cell solves its equation with its neighbours' heights held, whether or not
             # they hold the lava it asks of them: on steep slopes with long steps a chain of
             # dry cells can so fill itself, and the sweeps diverge (5 m particles on the
-            # ten-day scene: residual 0.7 -> 3e3 after four sweeps). Newton then starts from
-            # the stage's start instead.
-            if norm_s <= norm:
+            # ten-day scene: residual 0.7 -> 3e3 after four sweeps). Past ASCENT_BOUND times
+            # the start's residual Newton starts from the stage's start instead (dropping the
+            # sweeps wherever they raised the largest residual at all cost 1.6 times the
+            # Newton iterations over the ten days: 32.9 against 20-25 per step).
+            if norm_s <= ASCENT_BOUND * norm:
                 h, res, g, norm = swept, res_s, g_s, norm_s
         it = 0
         factorisations = 0
@@ -603,24 +607,22 @@ class LubricationGrid:
                 factorisations += 1
             dh = factor.solve(-res)
             step = 1.0
-            merit = float(res @ res)
-            # the residual is not smooth (the min, the mobility's cap): a step descends when it
-            # lowers the largest or the summed-square residual (600 random stages on steep,
-            # rough beds, 5 m cells, a dt 10-1000 s: 13 stall, 19 with the largest alone)
             for _ in range(12 if fresh else 1):
                 h_new = np.maximum(h + step * dh, 0.0)
                 res_new, g_new = residual(h_new)
                 norm_new = float(np.abs(res_new).max()) / scale
-                descent = norm_new < norm or float(res_new @ res_new) < merit  # False if NaN
-                if descent:
+                if norm_new < norm or step < 1e-3:
                     break
                 step *= 0.5
             fresh_needed = norm_new > CHORD_CONTRACTION * norm
-            if not descent:
+            if not norm_new < norm:  # also NaN
                 if not fresh:
                     continue  # old factors failed: renew them at the same iterate
-                if not norm_new <= ASCENT_BOUND * best:  # also NaN
-                    break  # the iterates run away: the stage stalls
+                # with fresh factors a short step that raises the residual is still taken (the
+                # residual is not smooth: the min, the mobility's cap), but not one that runs
+                # away from the smallest residual so far
+                if not norm_new <= ASCENT_BOUND * best:
+                    break  # the stage stalls
             best = min(best, norm_new)
             h, res, g, norm = h_new, res_new, g_new, norm_new
         if norm >= tol and continuation > 0:
@@ -770,6 +772,36 @@ def velocity(op, x, y, radius, h):
     g = op.grid
     hh = h.reshape(nr, nc)
     return _gather_velocity(x, y, radius, cell_x, cell_y, hh, g.x0, g.y0, g.dx)
+
+
+def thickness_at(op, x, y, radius, h):
+    """The lava's thickness (m) at points, from the cell heights ``h`` (m).
+
+    ``h`` gathered with the weights of :func:`deposit_kernel` at ``radius`` (m), normalised over
+    the cells within it (zero where none is).
+    """
+    g = op.grid
+    return _gather_mean(x, y, radius, h.reshape(op.shape), g.x0, g.y0, g.dx)
+
+
+@nb.njit(**JIT)
+def _gather_mean(x, y, radius, f, x0, y0, dx):
+    """``sum w f / sum w`` over each point's kernel (see :func:`thickness_at`)."""
+    n_rows, n_cols = f.shape
+    out = np.zeros(x.shape[0])
+    for p in range(x.shape[0]):
+        i0, i1, j0, j1 = _kernel_span(x[p], y[p], radius[p], x0, y0, dx, n_rows, n_cols)
+        s = 0.0
+        sw = 0.0
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                w = _kernel_weight(x[p], y[p], radius[p], x0, y0, dx, i, j)
+                if w > 0.0:
+                    s += w * f[j, i]
+                    sw += w
+        if sw > 0.0:
+            out[p] = s / sw
+    return out
 
 
 @nb.njit(**JIT)

@@ -648,6 +648,7 @@ class SPHSolver:
             advance,
             deposit_kernel,
             fill_dry,
+            thickness_at,
             transport,
             velocity,
         )
@@ -730,6 +731,14 @@ class SPHSolver:
         # the vent (619 and 207 m/s at the 2 m constant-flux vent: false advisories, 7.9 % and
         # 7.6 % of the volume; none from the step's end)
         self._reynolds_velocity = velocity(op, new_x, new_y, rad, h_end)
+        if self.effects.cooling:
+            # a step's cooling sees the thickness at the step's end, where the solve leaves the
+            # lava (the new level, as for the heights): a spreading lobe thins within a long
+            # step, and its start's thickness cools it too slowly. Six hours of the ten-day
+            # scene with cooling and solidification, 10 m: the runout 580 m from the start's
+            # thickness, 400 m from the end's, explicit Euler's 370 m.
+            he = thickness_at(op, new_x, new_y, rad, h_end)
+            self._cooling_thickness = np.where(he > 0.0, he, self.thickness)
         dxp, dyp = new_x - self.x, new_y - self.y
         # the window for the next step: wide enough for this step's moves, twice over
         reach = float(np.max(np.hypot(dxp, dyp), initial=0.0)) / cell
@@ -858,8 +867,9 @@ class SPHSolver:
             )
         from .physics.thermal import cool
 
+        # the grid implicit step leaves the thickness at its end (see _implicit_grid)
         cool(
-            self.thickness, self.temperature, dt,
+            self.__dict__.pop("_cooling_thickness", self.thickness), self.temperature, dt,
             lava.density, lava.heat_capacity, lava.ambient_temperature,
             lava.emissivity, lava.convective_coefficient,
             lava.ground_conductivity / lava.ground_layer,
