@@ -75,10 +75,14 @@ MOBILITY_CAP = 2.0
 
 # A Newton step that raises the residual is still taken (the residual is not smooth: the min,
 # the mobility's cap; a non-monotone step gets past a kink), but not beyond this many times
-# the smallest residual of the stage so far: the stage stalls instead (see solve_stage). The
-# ten-day scene at 5 m ran away from 1.7e3 to 5e5, 2.6e27, ..., to NaN heights. The same
-# bound applies to the Gauss-Seidel sweeps' result.
-ASCENT_BOUND = 1.0e3
+# the smallest residual of the stage so far: the stage stalls instead (see solve_stage). On
+# the ten-day scene at 5 m the Gauss-Seidel sweeps of one stage took its residual from 0.7 to
+# 3e3 (each cell draws lava its held upslope neighbour does not have: a chain of dry cells on
+# the flank filled itself), and Newton's iterates ran away from there, 1.7e3 to 5e5, 2.6e27,
+# ..., to NaN heights and a singular matrix. A tighter bound, or dropping the sweeps' result
+# where it raised the residual, stalled many stages there that converge otherwise (10 s
+# against 1.6 s per step) and cost 1.6 times the Newton iterations over the ten days.
+ASCENT_BOUND = 1.0e12
 
 
 @dataclass
@@ -556,14 +560,19 @@ class LubricationGrid:
         nears the degenerate steady state), the stage is solved first for ``a_dt / 8`` and the
         result used as the start (continuation in the step, at most ``continuation`` levels).
         The iteration stops early, unconverged, where its residual grows past
-        :data:`ASCENT_BOUND` times the smallest so far or SuperLU meets a singular matrix; the
-        sweeps' result is dropped where it raised the residual. An unconverged stage reports
-        its residual, and the caller rejects the step.
+        :data:`ASCENT_BOUND` times the smallest so far (it runs away) or SuperLU meets a
+        singular matrix. An unconverged stage reports its residual, and the caller rejects the
+        step.
         """
         keep = ~self.sink
         rhs = np.where(keep, rhs, 0.0)
         h = np.where(keep, np.maximum(h_start, 0.0), 0.0)
         scale = max(float(np.abs(rhs).max()), 1e-30)
+        if smoothing_sweeps:
+            _gauss_seidel(
+                h, self.b, self.c, rhs, self.q, self.sink, a_dt, self.inv_dx2, *self.shape,
+                smoothing_sweeps,
+            )  # fmt: skip
 
         def residual(hh):
             g = hh - a_dt * self.rate(hh) - rhs
@@ -571,23 +580,6 @@ class LubricationGrid:
 
         res, g = residual(h)
         norm = float(np.abs(res).max()) / scale
-        if smoothing_sweeps:
-            swept = h.copy()
-            _gauss_seidel(
-                swept, self.b, self.c, rhs, self.q, self.sink, a_dt, self.inv_dx2, *self.shape,
-                smoothing_sweeps,
-            )  # fmt: skip
-            res_s, g_s = residual(swept)
-            norm_s = float(np.abs(res_s).max()) / scale
-            # each cell solves its equation with its neighbours' heights held, whether or not
-            # they hold the lava it asks of them: on steep slopes with long steps a chain of
-            # dry cells can so fill itself, and the sweeps diverge (5 m particles on the
-            # ten-day scene: residual 0.7 -> 3e3 after four sweeps). Past ASCENT_BOUND times
-            # the start's residual Newton starts from the stage's start instead (dropping the
-            # sweeps wherever they raised the largest residual at all cost 1.6 times the
-            # Newton iterations over the ten days: 32.9 against 20-25 per step).
-            if norm_s <= ASCENT_BOUND * norm:
-                h, res, g, norm = swept, res_s, g_s, norm_s
         it = 0
         factorisations = 0
         best = norm

@@ -79,6 +79,32 @@ def test_grid_implicit_on_the_ten_day_cone_at_5m():
         assert np.all(np.isfinite(vals[~np.isnan(vals)]))
 
 
+def _runout(ds, vent_x=2250.0, threshold=0.1):
+    """Farthest reach east of the vent (m) of the nodes the lava covered above ``threshold``."""
+    covered = ds.max_lava_thickness.values > threshold
+    return float(ds.x.values[np.nonzero(covered.any(axis=0))[0].max()]) - vent_x
+
+
+def test_grid_implicit_cooling_lava_runs_as_far_as_explicit():
+    """Six hours of the ten-day scene with cooling and solidification (constant viscosity),
+    10 m particles: the flow's runout down the cone within 15 % of explicit Euler's (the
+    reference: steps of a second or less resolve the cooling as the lava thins).
+
+    Measured: explicit 370 m, implicit 400 m. Before session 7 each implicit step cooled the
+    particles at the thickness of its start, which in a lobe thinning within steps of minutes
+    cooled it too slowly: 580 m."""
+    runs = {}
+    for integrator in ("euler", "implicit"):
+        sc = lh.Scenario.from_toml(ROOT / "scenarios" / "ten_day_eruption.toml").with_overrides(
+            ["run.duration=21600", "run.output_times=[]", f"numerics.integrator={integrator}",
+             'physics.effects=["cooling", "solidification"]']
+        )  # fmt: skip
+        ds = lh.simulate(sc)
+        assert ds.attrs["volume_error"] <= 1e-12
+        runs[integrator] = _runout(ds)
+    assert runs["implicit"] == pytest.approx(runs["euler"], rel=0.15)
+
+
 @pytest.mark.slow
 def test_grid_implicit_constant_volume_at_2m_takes_long_steps():
     """The grid solve at 2 m (default tolerance 0.1): fronts within 3 % (measured +0.26 / +0.03
