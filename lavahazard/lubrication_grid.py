@@ -81,7 +81,7 @@ MOBILITY_CAP = 2.0
 # the flank filled itself), and Newton's iterates ran away from there, 1.7e3 to 5e5, 2.6e27,
 # ..., to NaN heights and a singular matrix. A tighter bound, or dropping the sweeps' result
 # where it raised the residual, stalled many stages there that converge otherwise (10 s
-# against 1.6 s per step) and cost 1.6 times the Newton iterations over the ten days.
+# against 0.9 s per step) and cost 1.6 times the Newton iterations over the ten days.
 ASCENT_BOUND = 1.0e12
 
 
@@ -763,7 +763,7 @@ def velocity(op, x, y, radius, h):
     cell_x, cell_y = _cell_centred(op, op.fluxes(h) / op.grid.dx)
     g = op.grid
     hh = h.reshape(nr, nc)
-    return _gather_velocity(x, y, radius, cell_x, cell_y, hh, g.x0, g.y0, g.dx)
+    return _gather_ratio(x, y, radius, cell_x, cell_y, hh, g.x0, g.y0, g.dx)
 
 
 def thickness_at(op, x, y, radius, h):
@@ -773,32 +773,16 @@ def thickness_at(op, x, y, radius, h):
     the cells within it (zero where none is).
     """
     g = op.grid
-    return _gather_mean(x, y, radius, h.reshape(op.shape), g.x0, g.y0, g.dx)
+    hh = h.reshape(op.shape)
+    return _gather_ratio(x, y, radius, hh, hh, np.ones(op.shape), g.x0, g.y0, g.dx)[0]
 
 
 @nb.njit(**JIT)
-def _gather_mean(x, y, radius, f, x0, y0, dx):
-    """``sum w f / sum w`` over each point's kernel (see :func:`thickness_at`)."""
-    n_rows, n_cols = f.shape
-    out = np.zeros(x.shape[0])
-    for p in range(x.shape[0]):
-        i0, i1, j0, j1 = _kernel_span(x[p], y[p], radius[p], x0, y0, dx, n_rows, n_cols)
-        s = 0.0
-        sw = 0.0
-        for j in range(j0, j1 + 1):
-            for i in range(i0, i1 + 1):
-                w = _kernel_weight(x[p], y[p], radius[p], x0, y0, dx, i, j)
-                if w > 0.0:
-                    s += w * f[j, i]
-                    sw += w
-        if sw > 0.0:
-            out[p] = s / sw
-    return out
+def _gather_ratio(x, y, radius, qx, qy, h, x0, y0, dx):
+    """``sum w q / sum w h`` over each point's kernel, 0 where ``sum w h`` is not positive.
 
-
-@nb.njit(**JIT)
-def _gather_velocity(x, y, radius, qx, qy, h, x0, y0, dx):
-    """``sum w q / sum w h`` over each point's kernel (see :func:`velocity`)."""
+    See :func:`velocity` and :func:`thickness_at`.
+    """
     n_rows, n_cols = h.shape
     n = x.shape[0]
     ux = np.zeros(n)

@@ -321,3 +321,21 @@ def test_stage_converges_where_the_sweeps_diverge():
         # no sinks, closed window: the stage only moves lava (dry cells ask nothing here)
         assert h.sum() == pytest.approx(h0.sum() + info["clipped"], rel=1e-9)
     assert diverged >= 3  # the cases do exercise the guard
+
+
+def test_thickness_at_is_the_kernel_mean_of_the_heights():
+    """``thickness_at`` gathers with the deposit's own normalised weights: at each point the sum
+    over cells of (the unit deposit of that point) x (the heights)."""
+    from lavahazard.lubrication_grid import thickness_at
+
+    rng = np.random.default_rng(6)
+    op = _op((9, 11))
+    h = rng.uniform(0.0, 3.0, 99)
+    x, y = rng.uniform(0.5, 10.5, 20), rng.uniform(0.5, 8.5, 20)
+    rad = rng.uniform(1.0, 3.0, 20)
+    got = thickness_at(op, x, y, rad, h)
+    for k in range(20):
+        w = deposit_kernel(x[k : k + 1], y[k : k + 1], rad[k : k + 1], np.ones(1),
+                           0.0, 0.0, 1.0, 9, 11, np.zeros((9, 11)))  # fmt: skip
+        assert got[k] == pytest.approx(float((w.ravel() * h).sum()), rel=1e-12)
+    assert np.allclose(thickness_at(op, x, y, rad, np.full(99, 2.0)), 2.0, rtol=1e-14)
