@@ -49,8 +49,9 @@ def test_grid_implicit_slope_current_keeps_pace_with_the_thin_layer_reference():
 
     Measured: front -3.85 % and centroid -2.13 % of Huppert's similarity solution, the
     reference -1.67 % and -2.68 %. With the face mobility capped at the upwind cell's alone
-    (before session 7) the current was slow throughout: -5.2 % and -4.9 %. The front's
-    remaining 2.2 % lag is the particles' (the grid alone: -2.00 %)."""
+    (before session 7) the current was slow throughout: -5.2 % and -4.9 %. Of the front's
+    remaining 2.2 % lag behind the reference, 0.3 % is the grid's (the grid alone: -2.00 %) and
+    the rest comes with the particles."""
     from lavahazard import accuracy as acc
 
     case = acc.InclinedPlane()
@@ -60,16 +61,19 @@ def test_grid_implicit_slope_current_keeps_pace_with_the_thin_layer_reference():
     assert got["slope_centroid_err"] == pytest.approx(ref["slope_centroid_err"], abs=0.015)
 
 
+def _ten_days(*overrides):
+    """``scenarios/ten_day_eruption.toml`` with ``overrides``, no snapshots, simulated."""
+    sc = lh.Scenario.from_toml(ROOT / "scenarios" / "ten_day_eruption.toml")
+    return lh.simulate(sc.with_overrides(["run.output_times=[]", *overrides]))
+
+
 def test_grid_implicit_on_the_ten_day_cone_at_5m():
     """The ten-day scene's first half hour with 5 m particles (steep flanks, cooling lava,
     steps of up to 180 s): before session 7 the Gauss-Seidel sweeps of one stage filled a chain
     of dry cells on the flank (residual 0.7 -> 3e3), Newton's iterates ran away from there
     (heights to 1e183) and SuperLU stopped on a singular matrix, between 0.3 and 0.5 h."""
-    sc = lh.Scenario.from_toml(ROOT / "scenarios" / "ten_day_eruption.toml").with_overrides(
-        ["run.duration=1800", "run.output_times=[]", "numerics.integrator=implicit",
-         "numerics.particle_spacing=5.0"]
-    )  # fmt: skip
-    ds = lh.simulate(sc)
+    ds = _ten_days("run.duration=1800", "numerics.integrator=implicit",
+                   "numerics.particle_spacing=5.0")  # fmt: skip
     a = ds.attrs
     assert a["simulated_time_s"] == pytest.approx(1800.0)
     assert a["volume_error"] <= 1e-12
@@ -95,11 +99,8 @@ def test_grid_implicit_cooling_lava_runs_as_far_as_explicit():
     cooled it too slowly: 580 m."""
     runs = {}
     for integrator in ("euler", "implicit"):
-        sc = lh.Scenario.from_toml(ROOT / "scenarios" / "ten_day_eruption.toml").with_overrides(
-            ["run.duration=21600", "run.output_times=[]", f"numerics.integrator={integrator}",
-             'physics.effects=["cooling", "solidification"]']
-        )  # fmt: skip
-        ds = lh.simulate(sc)
+        ds = _ten_days("run.duration=21600", f"numerics.integrator={integrator}",
+                       'physics.effects=["cooling", "solidification"]')  # fmt: skip
         assert ds.attrs["volume_error"] <= 1e-12
         runs[integrator] = _runout(ds)
     assert runs["implicit"] == pytest.approx(runs["euler"], rel=0.15)
