@@ -74,7 +74,8 @@ def velocities(solver, x, y, smoothing, density_l=None, adapt=0):
     gx, gy, mob, px, py = (np.empty(n) for _ in range(5))
     mu, tau = solver._rheology_arrays()
     surface_gradient(
-        xo, yo, vo, h, lo, tz, tgx, tgy, *args, nm.well_balanced, nm.gradient_correction, gx, gy,
+        xo, yo, vo, h, lo, tz, tgx, tgy, *args, nm.well_balanced, nm.gradient_correction,
+        nm.gradient_form == "adjoint", gx, gy,
         solver.effects.rheology, solver.lava.density, solver.lava.gravity, mu, tau, mob,
         0.0, nm.particle_spacing**2, px, py,
     )  # fmt: skip

@@ -96,6 +96,7 @@ _NUMERICS_COLUMNS = (
     "terrain_gradient",
     "well_balanced",
     "gradient_correction",
+    "gradient_form",
     "viscosity_smoothing",
     "min_separation",
 )
@@ -635,6 +636,7 @@ def _variations(s: float) -> list[Row]:
         row("separation 0.25", "separation push", min_separation=0.25),
         row("no grad corr", "gradient", gradient_correction=False),
         row("not well-bal.", "gradient", well_balanced=False),
+        row("spiky gradient", "gradient", gradient_form="spiky"),
         row("eta=2.5 c_diff=0.4", "combination", smoothing_factor=2.5, c_diff=0.4),
         row("eta=2.5 heun", "combination", smoothing_factor=2.5, integrator="heun"),
         row("eta=2.5 heun c_diff=0.2", "combination", smoothing_factor=2.5, integrator="heun",

@@ -172,6 +172,8 @@ class LavaFlowSPH(Component):
         Keep lava at rest at rest over any terrain.
     gradient_correction : bool, optional
         Correct SPH gradients for incomplete kernel support.
+    gradient_form : {"adjoint", "spiky"}, optional
+        Pair weighting of the surface gradient (:mod:`lavahazard.sph.motion`).
     viscosity_smoothing : float, optional
         Weight (0..1) of the neighbour average in the velocity smoothing.
     min_separation : float, optional
@@ -295,6 +297,7 @@ class LavaFlowSPH(Component):
         terrain_gradient="central",
         well_balanced=True,
         gradient_correction=True,
+        gradient_form="adjoint",
         viscosity_smoothing=0.0,
         min_separation=0.45,
         min_dt=None,
@@ -346,6 +349,7 @@ class LavaFlowSPH(Component):
             terrain_gradient=self._check("numerics", "terrain_gradient", terrain_gradient),
             well_balanced=bool(well_balanced),
             gradient_correction=bool(gradient_correction),
+            gradient_form=self._check("numerics", "gradient_form", gradient_form),
             viscosity_smoothing=self._check("numerics", "viscosity_smoothing", viscosity_smoothing),
             min_separation=self._check("numerics", "min_separation", min_separation),
             min_dt=None if min_dt is None else self._check("numerics", "min_dt", min_dt),
@@ -454,6 +458,7 @@ class LavaFlowSPH(Component):
             terrain_gradient=nm.terrain_gradient,
             well_balanced=nm.well_balanced,
             gradient_correction=nm.gradient_correction,
+            gradient_form=nm.gradient_form,
             viscosity_smoothing=nm.viscosity_smoothing,
             min_separation=nm.min_separation,
             min_dt=nm.min_dt,

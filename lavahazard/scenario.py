@@ -590,6 +590,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
             default=True,
             doc="Correct SPH gradients for incomplete kernel support.",
         ),
+        "gradient_form": Key(
+            "str",
+            default="adjoint",
+            choices=("adjoint", "spiky"),
+            doc="Pair weighting of the surface gradient: 'adjoint' (the transpose of the "
+            "height summation; a lake comes to rest with a variable smoothing length) or "
+            "'spiky' (the seed's spiky kernel and particle areas).",
+        ),
         "viscosity_smoothing": Key(
             "float",
             default=0.0,
@@ -1008,6 +1016,8 @@ class NumericsSection:
         Whether the surface gradient is well balanced (lake at rest stays at rest).
     gradient_correction : bool
         Whether kernel gradients are corrected for incomplete support.
+    gradient_form : str
+        ``"adjoint"`` or ``"spiky"``: the surface gradient's pair weighting.
     viscosity_smoothing : float
         Neighbour-average weight of the viscous mobility, in [0, 1].
     min_separation : float
@@ -1038,6 +1048,7 @@ class NumericsSection:
     terrain_gradient: str = "central"
     well_balanced: bool = True
     gradient_correction: bool = True
+    gradient_form: str = "adjoint"
     viscosity_smoothing: float = 0.0
     min_separation: float = 0.45
     accuracy: str = "balanced"

@@ -136,6 +136,7 @@ def build_solver(scenario, grid=None):
         terrain_gradient=nm.terrain_gradient,
         well_balanced=nm.well_balanced,
         gradient_correction=nm.gradient_correction,
+        gradient_form=nm.gradient_form,
         viscosity_smoothing=nm.viscosity_smoothing,
         min_separation=nm.min_separation,
         min_dt=nm.min_dt,

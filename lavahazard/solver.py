@@ -128,6 +128,8 @@ class Numerics:
         Include the terrain departure term in the surface gradient (lake at rest exact).
     gradient_correction : bool
         Bonet-Lok correction of the SPH gradient.
+    gradient_form : {"adjoint", "spiky"}
+        Pair weighting of the surface gradient (:mod:`lavahazard.sph.motion`).
     viscosity_smoothing : float
         Strength (0..1) of the seed's viscosity-kernel velocity smoothing.
     min_dt, max_dt : float or None
@@ -166,6 +168,7 @@ class Numerics:
     terrain_gradient: str = "central"
     well_balanced: bool = True
     gradient_correction: bool = True
+    gradient_form: str = "adjoint"
     viscosity_smoothing: float = 0.0
     min_dt: float | None = None
     max_dt: float | None = None
@@ -434,7 +437,7 @@ class SPHSolver:
         mu, tau = self._rheology_arrays()
         surface_gradient(
             x, y, self.volume, thickness, self.smoothing, tz, tgx, tgy, *self._cell_args(),
-            nm.well_balanced, nm.gradient_correction, gx, gy,
+            nm.well_balanced, nm.gradient_correction, nm.gradient_form == "adjoint", gx, gy,
             self.effects.rheology, lava.density, lava.gravity, mu, tau, mob,
             nm.min_separation, nm.particle_spacing**2, px, py,
         )  # fmt: skip

@@ -2,17 +2,28 @@
 
 For particle ``i`` the free-surface gradient is
 
-``grad S_i = grad H_i + L_i sum_j A_j [(S_j - S_i) - grad H_i . (x_j - x_i)] grad W_ij``
+``grad S_i = grad H_i + L_i sum_j w_ij [(S_j - S_i) - grad H_i . (x_j - x_i)] grad_i W_ij``
 
-with ``A_j = V_j / h_j`` the particle's area, ``W`` the spiky kernel with the pair's mean
-support radius, and ``L_i = (sum_j A_j grad W_ij (x) (x_j - x_i))^-1`` the
-Bonet-Lok gradient correction, which makes the sum exact for linear fields, at a
-front too. The bracket is the SPH gradient of the thickness in difference form plus
-the terrain's departure from its tangent plane at ``x_i``: with the correction, a
-lake at rest (``S`` constant) has exactly zero gradient, whatever the terrain
-(well-balanced), and an isolated particle (no neighbours) still slides down the
-terrain gradient ``grad H_i``. ``well_balanced = False`` gives the plain split
-``grad H_i + grad h_i``.
+with ``L_i = (sum_j w_ij grad_i W_ij (x) (x_j - x_i))^-1`` the Bonet-Lok gradient
+correction, which makes the sum exact for linear fields, at a front too. The bracket is
+the SPH gradient of the thickness in difference form plus the terrain's departure from its
+tangent plane at ``x_i``: with the correction, a lake at rest (``S`` constant) has exactly
+zero gradient, whatever the terrain (well-balanced), and an isolated particle (no
+neighbours) still slides down the terrain gradient ``grad H_i``. ``well_balanced = False``
+gives the plain split ``grad H_i + grad h_i``.
+
+Two pair weightings (``[numerics] gradient_form``):
+
+- ``"adjoint"`` (the default): ``w_ij = V_j / h_i`` and ``W_ij = W_poly6(r, l_j)``, the
+  kernel particle ``j`` sums its own height with (:mod:`lavahazard.sph.density`). Moving
+  particle ``i`` by ``dx`` changes ``h_j`` by ``V_i grad_i W_ij . dx``, so the gradient is
+  the transpose of the heights' sensitivity to the positions, weighted by the neighbours'
+  volumes: near a lake at rest the linearised dynamics is then ``-E M L E^T V`` (``E`` that
+  sensitivity), a diffusion whatever the smoothing lengths, and a disturbed lake comes
+  back to rest. With the seed's weighting it does not once ``l`` varies in space (a lake's
+  shore has twice its middle's ``l``; ``docs/validation.md``).
+- ``"spiky"`` (the seed's): ``w_ij = A_j = V_j / h_j``, the particle's area, and ``W`` the
+  spiky kernel with the pair's mean support radius.
 
 References
 ----------
@@ -28,7 +39,7 @@ import numpy as np
 
 from .._jit import JIT, JIT_PARALLEL
 from ..physics.rheology import mobility
-from .kernels import spiky_dw, viscosity_laplacian
+from .kernels import poly6_dw, spiky_dw, viscosity_laplacian
 from .neighbours import cells_within
 
 # A correction matrix whose smaller eigenvalue falls below this (a particle with too few
@@ -107,7 +118,7 @@ def separation_push(i, j, rx, ry, r2, area_i, area_j, alpha, area_ref):
 def surface_gradient(
     x, y, volume, thickness, smoothing, terrain_z, terrain_gx, terrain_gy,
     cell_start, x_min, y_min, cell_size, n_cx, n_cy,
-    well_balanced, correct, out_gx, out_gy,
+    well_balanced, correct, adjoint, out_gx, out_gy,
     rheology, density, gravity, viscosity, yield_strength, out_mobility,
     separation, reference_area, out_px, out_py,
 ):  # fmt: skip
@@ -129,6 +140,8 @@ def surface_gradient(
         Include the terrain departure term (lake at rest exact).
     correct : bool
         Apply the Bonet-Lok correction matrix.
+    adjoint : bool
+        The ``"adjoint"`` pair weighting of the module docstring (else ``"spiky"``).
     out_gx, out_gy : ndarray of float, shape (n,)
         Written and returned.
     rheology : int
@@ -155,9 +168,10 @@ def surface_gradient(
         si = thickness[i] + terrain_z[i]
         hgx = terrain_gx[i]
         hgy = terrain_gy[i]
-        # pairs use the mean support radius, at most (l_i + max l) / 2
+        # adjoint: a pair is within the neighbour's l_j; spiky: within the mean radius
+        reach = l_max if adjoint else 0.5 * (li + l_max)
         gx_lo, gx_hi, gy_lo, gy_hi = cells_within(
-            xi, yi, 0.5 * (li + l_max), x_min, y_min, cell_size, n_cx, n_cy
+            xi, yi, reach, x_min, y_min, cell_size, n_cx, n_cy
         )
         gx = 0.0
         gy = 0.0
@@ -176,19 +190,24 @@ def surface_gradient(
                 rx = x[j] - xi
                 ry = y[j] - yi
                 r2 = rx * rx + ry * ry
-                lij = 0.5 * (li + smoothing[j])
+                lij = smoothing[j] if adjoint else 0.5 * (li + smoothing[j])
                 if r2 >= lij * lij:
                     continue
-                a = volume[j] / thickness[j]
+                aj = volume[j] / thickness[j]
                 if separation > 0.0:
-                    dpx, dpy = separation_push(i, j, rx, ry, r2, ai, a, separation, reference_area)
+                    dpx, dpy = separation_push(i, j, rx, ry, r2, ai, aj, separation, reference_area)
                     px += dpx
                     py += dpy
                 if r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
                 # grad_i W(x_i - x_j) = W'(r) (x_i - x_j) / r = -W'(r) (x_j - x_i) / r
-                f = -spiky_dw(r, lij) / r
+                if adjoint:
+                    a = volume[j] / thickness[i]
+                    f = -poly6_dw(r, lij) / r
+                else:
+                    a = aj
+                    f = -spiky_dw(r, lij) / r
                 wx = f * rx
                 wy = f * ry
                 if well_balanced:

@@ -46,7 +46,7 @@ RHO, G, MU = 2500.0, 9.81, 1.0e4  # Newtonian lava of the solver's defaults
 
 def gradient_and_mobility(
     x, y, volume, thickness, smoothing, tz, tgx, tgy, *, well_balanced, correct,
-    rho=RHO, g=G, mu=MU,
+    adjoint=True, rho=RHO, g=G, mu=MU,
 ):  # fmt: skip
     """Run the kernel in cell order; ``(gx, gy, M)`` in the caller's order (Newtonian)."""
     cl, cargs = _cells(x, y, smoothing)
@@ -58,7 +58,8 @@ def gradient_and_mobility(
     gx, gy, mob = (np.empty(n) for _ in range(3))
     surface_gradient(
         x[o], y[o], volume[o], thickness[o], smoothing[o], tz[o], tgx[o], tgy[o], *cargs,
-        well_balanced, correct, gx, gy, 0, rho, g, mu, tau, mob, 0.0, 1.0, np.empty(n), np.empty(n),
+        well_balanced, correct, adjoint, gx, gy, 0, rho, g, mu, tau, mob, 0.0, 1.0, np.empty(n),
+        np.empty(n),
     )  # fmt: skip
     return _unpermute(o, gx, gy, mob)
 
@@ -71,17 +72,29 @@ def spiky_dw_ref(r, ell):
     return np.where(r < ell, -30.0 / (np.pi * ell**5) * (ell - r) ** 2, 0.0)
 
 
-def grad_ref(x, y, volume, thickness, smoothing, tz, tgx, tgy, *, well_balanced, correct):
+def poly6_dw_ref(r, ell):
+    return np.where(r < ell, -24.0 / (np.pi * ell**8) * r * (ell**2 - r**2) ** 2, 0.0)
+
+
+def grad_ref(
+    x, y, volume, thickness, smoothing, tz, tgx, tgy, *, well_balanced, correct, adjoint=True
+):
     """All-pairs NumPy transcription of the module docstring's formula."""
     rx = x[None, :] - x[:, None]  # x_j - x_i, row i
     ry = y[None, :] - y[:, None]
     r = np.hypot(rx, ry)
-    lij = 0.5 * (smoothing[:, None] + smoothing[None, :])
+    if adjoint:  # neighbour j's own Poly6, weights V_j / h_i
+        lij = np.broadcast_to(smoothing[None, :], r.shape)
+        dw = poly6_dw_ref
+        a = volume[None, :] / thickness[:, None]
+    else:  # spiky with the pair's mean radius, weights A_j = V_j / h_j
+        lij = 0.5 * (smoothing[:, None] + smoothing[None, :])
+        dw = spiky_dw_ref
+        a = (volume / thickness)[None, :]
     inside = (r < lij) & (r > 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        f = np.where(inside, -spiky_dw_ref(r, lij) / r, 0.0)
+        f = np.where(inside, -dw(r, lij) / r, 0.0)
     wx, wy = f * rx, f * ry
-    a = (volume / thickness)[None, :]
     if well_balanced:
         s = thickness + tz
         d = s[None, :] - s[:, None] - (tgx[:, None] * rx + tgy[:, None] * ry)
@@ -237,15 +250,20 @@ def test_lake_at_rest_where_the_correction_falls_back():
     assert np.all(np.hypot(gx, gy) > 1e-3)
 
 
-def test_uncorrected_gradient_is_underestimated_at_a_front(cloud):
+@pytest.mark.parametrize(
+    ("adjoint", "dw_ref", "lattice_m_xx"),
+    [(False, spiky_dw_ref, 0.8865), (True, poly6_dw_ref, 1.0146)],
+)
+def test_uncorrected_gradient_is_underestimated_at_a_front(cloud, adjoint, dw_ref, lattice_m_xx):
     x, y, area, smoothing = cloud
     b = 0.03
     h = 5.0 + b * x
     volume = area * h
     zero = np.zeros_like(x)
     gx, _ = grad_by_code(
-        x, y, volume, h, smoothing, zero, zero, zero, well_balanced=True, correct=False
-    )
+        x, y, volume, h, smoothing, zero, zero, zero, well_balanced=True, correct=False,
+        adjoint=adjoint,
+    )  # fmt: skip
     reach = smoothing.max()
     interior = (
         (x > x.min() + reach)
@@ -256,25 +274,25 @@ def test_uncorrected_gradient_is_underestimated_at_a_front(cloud):
     left_front = x < x.min() + 0.5 * S
     ratio_in = gx[interior] / b
     ratio_front = gx[left_front] / b
-    # interior: the plain spiky sum is already low by the lattice sum of its moment,
-    # M_xx = s^2 sum_k (-W'(r_k)/r_k) x_k^2 = 0.886 on a square lattice at l = 2 s (computed
-    # below, independently of the code); jitter and the varied l move it by a few %.
+    # interior: the plain sum is off by the lattice sum of its moment,
+    # M_xx = s^2 sum_k (-W'(r_k)/r_k) x_k^2 on a square lattice at l = 2 s (computed below,
+    # independently of the code): spiky 0.886, Poly6 1.015; jitter and the varied l move it
+    # by a few % (measured medians 0.883 and 0.975).
     k = np.arange(-4, 5)
     kx, ky = (a.ravel().astype(float) for a in np.meshgrid(k, k))
     rk = np.hypot(kx, ky)
-    m_xx = sum(
-        -spiky_dw_ref(r_, ETA) / r_ * x_ * x_ for r_, x_ in zip(rk, kx, strict=True) if r_ > 0
-    )
-    assert m_xx == pytest.approx(0.8865, abs=1e-4)
+    m_xx = sum(-dw_ref(r_, ETA) / r_ * x_ * x_ for r_, x_ in zip(rk, kx, strict=True) if r_ > 0)
+    assert m_xx == pytest.approx(lattice_m_xx, abs=1e-4)
     assert np.median(ratio_in) == pytest.approx(m_xx, abs=0.05)
-    # front: less than half (half a neighbourhood, and a thinner one); measured median 0.39,
-    # interior 0.88
+    # front: about half (half a neighbourhood, and a thinner one); measured median 0.39
+    # (spiky) and 0.50 (adjoint)
     assert np.all(ratio_front < 0.8)
     assert 0.35 < np.median(ratio_front) < 0.6
     # the corrected value at the same particles is exact
     gxc, _ = grad_by_code(
-        x, y, volume, h, smoothing, zero, zero, zero, well_balanced=True, correct=True
-    )
+        x, y, volume, h, smoothing, zero, zero, zero, well_balanced=True, correct=True,
+        adjoint=adjoint,
+    )  # fmt: skip
     np.testing.assert_allclose(gxc[left_front], b, atol=1e-10)
 
 
@@ -328,9 +346,9 @@ def gradient_inputs(draw):
 
 
 @settings(max_examples=120, deadline=None)
-@given(gradient_inputs(), st.booleans(), st.booleans())
-def test_surface_gradient_agrees_with_numpy_reference(inputs, well_balanced, correct):
-    kw = dict(well_balanced=well_balanced, correct=correct)
+@given(gradient_inputs(), st.booleans(), st.booleans(), st.booleans())
+def test_surface_gradient_agrees_with_numpy_reference(inputs, well_balanced, correct, adjoint):
+    kw = dict(well_balanced=well_balanced, correct=correct, adjoint=adjoint)
     gx, gy = grad_by_code(*inputs, **kw)
     rx, ry = grad_ref(*inputs, **kw)
     scale = 1.0 + np.abs(rx).max() + np.abs(ry).max()
@@ -538,8 +556,8 @@ def push_by_code(x, y, volume, thickness, smoothing, alpha):
     z = np.zeros(n)
     gx, gy, mob, px, py = (np.empty(n) for _ in range(5))
     surface_gradient(
-        x[o], y[o], volume[o], thickness[o], smoothing[o], z, z, z, *cargs, True, True, gx, gy,
-        0, RHO, G, np.array([MU]), np.zeros(1), mob, alpha, 1.0, px, py,
+        x[o], y[o], volume[o], thickness[o], smoothing[o], z, z, z, *cargs, True, True, True,
+        gx, gy, 0, RHO, G, np.array([MU]), np.zeros(1), mob, alpha, 1.0, px, py,
     )  # fmt: skip
     return _unpermute(o, px, py)
 

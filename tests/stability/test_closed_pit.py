@@ -85,7 +85,7 @@ def test_pit_fills_and_overflows(particle_spacing, duration, report):
     assert beyond > 0.1 * s.emitted_volume
 
 
-def _lake(variable_smoothing, particle_spacing, duration):
+def _lake(variable_smoothing, particle_spacing, duration, gradient_form="adjoint"):
     return scene(
         duration=duration,
         terrain={"kind": "bowl", "shape": [33, 33], "spacing": 2.5, "depth": 5.0, "radius": 30.0},
@@ -98,7 +98,11 @@ def _lake(variable_smoothing, particle_spacing, duration):
                 "effusion_curve": [[0.0, 15.0], [200.0, 15.0], [201.0, 0.0]],
             }
         ],
-        numerics={"particle_spacing": particle_spacing, "variable_smoothing": variable_smoothing},
+        numerics={
+            "particle_spacing": particle_spacing,
+            "variable_smoothing": variable_smoothing,
+            "gradient_form": gradient_form,
+        },
         output={"record_interval": 100.0},
     )
 
@@ -106,39 +110,34 @@ def _lake(variable_smoothing, particle_spacing, duration):
 LAKE_AT_REST_XFAIL = pytest.mark.xfail(
     strict=True,
     reason=(
-        "lake not at rest with the variable smoothing length (the default): with l_i = eta "
-        "sqrt(V_i/h_i) varying from the lake's middle to its shore (5.4 to 11 m at s = 2.5 m) the "
-        "particles never settle (at 10 000 s: 6.4e-3 to 2.8e-2 U and a 1.2-3.6 % ripple over "
-        "output intervals of 50, 100, 250 s and none). It is the spatial variation of l, not its "
-        "adaptation in time: l frozen per particle after 300 s or 1000 s keeps 1-2e-2 U; l held "
-        "within 2 % of l0 (max_smoothing_ratio 1.02) settles by 3400-5700 s as the fixed length "
-        "does, within 10 % only in one of two runs, within 30 % not. Tried and measured, not kept: "
-        "c_diff down to 0.02, Heun, re-adapting l only on >5 % changes, max_smoothing_ratio 1.5-2, "
-        "smoothing_factor 2.5, velocity smoothing 0.2-0.9, a Shepard-smoothed l field, a density "
-        "summed with each pair's mean l (best: 1.3e-3 U and a 0.5 % ripple at 10 000 s in one run, "
-        "8.3e-3 U in another), a variational (grad-h) Poly6 gradient (particles stack where "
-        "Poly6's gradient vanishes: ripple 14-66 %) and Fickian particle shifting (spreads the "
-        "shore: ripple > 70 %). Linear stability (benchmarks/lake_at_rest_stability.py): blending l "
-        "from l0 towards the variable lengths, the rest state loses stability at 14 % of the blend "
-        "(modes growing at 2-3e-3 /s); with the heights summed with one l0 it stays stable to 60 %: "
-        "the per-particle gather density is the cause"
+        "lake not at rest with the variable smoothing length and the seed's spiky gradient "
+        "(gradient_form = 'spiky'): with l_i = eta sqrt(V_i/h_i) varying from the lake's middle to "
+        "its shore (5.4 to 11 m at s = 2.5 m) the particles never settle (at 10 000 s: 6.4e-3 to "
+        "2.8e-2 U and a 1.2-3.6 % ripple over output intervals of 50, 100, 250 s and none). "
+        "Linear stability (benchmarks/lake_at_rest_stability.py): blending l from l0 towards the "
+        "variable lengths, that rest state loses stability within the first 5-15 % of the blend "
+        "(modes growing at 2-3e-3 /s). The cure is the default 'adjoint' gradient (the transpose "
+        "of the height summation, sph/motion.py), with which the same lake comes to rest: the "
+        "cases above; the seed's form is kept as an option and this case records why it is not "
+        "the default"
     ),
 )
 
 
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize(
-    ("variable_smoothing", "particle_spacing", "duration"),
+    ("variable_smoothing", "particle_spacing", "duration", "gradient_form"),
     [
-        pytest.param(True, 2.5, 6000.0, id="variable-l-ci", marks=LAKE_AT_REST_XFAIL),
-        pytest.param(False, 2.5, 6000.0, id="fixed-l-ci"),
+        pytest.param(True, 2.5, 16000.0, "adjoint", id="variable-l-ci"),
+        pytest.param(False, 2.5, 16000.0, "adjoint", id="fixed-l-ci"),
         pytest.param(
-            True, 1.5, 6000.0, id="variable-l-full", marks=[pytest.mark.slow, LAKE_AT_REST_XFAIL]
+            True, 2.5, 16000.0, "spiky", id="variable-l-spiky-ci", marks=LAKE_AT_REST_XFAIL
         ),
-        pytest.param(False, 1.5, 6000.0, id="fixed-l-full", marks=pytest.mark.slow),
+        pytest.param(True, 1.5, 16000.0, "adjoint", id="variable-l-full", marks=pytest.mark.slow),
+        pytest.param(False, 1.5, 16000.0, "adjoint", id="fixed-l-full", marks=pytest.mark.slow),
     ],
 )
-def test_lake_at_rest(variable_smoothing, particle_spacing, duration, report):
+def test_lake_at_rest(variable_smoothing, particle_spacing, duration, gradient_form, report):
     """A 5 m deep, 30 m radius paraboloid pit (capacity 7070 m3) takes 3000 m3 in 200 s from a vent
     on its floor, then the vent stops; the lake must come to rest.
 
@@ -156,16 +155,17 @@ def test_lake_at_rest(variable_smoothing, particle_spacing, duration, report):
       under ``1e-3 h_L / R_L``;
     * held: no lava left the pit.
 
-    How it comes to rest (fixed smoothing length): a few thousand seconds of particle
-    rearrangement (bursts up to 0.2 U), then an exponential decay to round-off (1e-13 U by
-    7800 s). The bounds are first met at 1770-4450 s (s = 2.5 m) and 2720-4330 s (s = 1.5 m)
-    over output intervals of 50, 100, 250 s and none (the record times cut steps, which changes
-    the particles' path); at 2500 s two of the four were not yet at rest (6.0e-3 U and
-    4.4e-2 U), hence the 6000 s runs. Measured at 6000 s, the worst of the four intervals:
-    1.4e-5 U (s = 2.5 m) and 6.3e-4 U (s = 1.5 m), ripple 0.40-0.47 %. The variable smoothing
-    length (the default) does not come to rest: the xfail.
+    How it comes to rest (the default adjoint gradient): a few thousand seconds of particle
+    rearrangement (bursts up to 0.5 U), then a decay, exponential with a fixed smoothing length
+    (to round-off, 1e-13 U, by 16 000 s), slower and with late bursts of a few particles with the
+    variable one. Measured at 16 000 s over output intervals of 50, 100, 250 s and none (the
+    record times cut steps, which changes the particles' path), the worst of the four: variable
+    l 1.7e-5 U (s = 2.5 m) and 4.7e-4 U (s = 1.5 m), fixed l 2.6e-13 U and 2.5e-9 U; ripple
+    0.42-0.49 %. At 10 000 s one of the sixteen runs was still moving (variable l, s = 1.5 m, no
+    output interval: 4.2e-3 U), hence the 16 000 s runs (about 30 levelling times ``R_L / U``).
+    The seed's spiky gradient with the variable smoothing length never comes to rest: the xfail.
     """
-    sc = _lake(variable_smoothing, particle_spacing, duration)
+    sc = _lake(variable_smoothing, particle_spacing, duration, gradient_form)
     h_max, bound = _pit_bounds(terrain_grid(sc), 5.0, 15.0, 1.0e5, 4.0, math.hypot(80.0, 80.0))
     ds, watch = run_case(
         sc, speed_bound=bound, thickness_bound=h_max, why="(pit: rim + vent current)"

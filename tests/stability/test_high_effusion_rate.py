@@ -1,5 +1,6 @@
 """Hard case 5: a high effusion rate, 1000 m3/s, from a vent of 5 m radius."""
 
+import dataclasses
 import math
 
 import pytest
@@ -21,8 +22,8 @@ RADIUS = 5.0  # m
 MU = 1.0e4  # Pa s, the scenario default
 
 
-def _vent(particle_spacing, duration, effects):
-    return scene(
+def _vent(particle_spacing, duration, effects, seed=1):
+    sc = scene(
         duration=duration,
         terrain={
             "kind": "plane",
@@ -36,12 +37,18 @@ def _vent(particle_spacing, duration, effects):
         numerics={"particle_spacing": particle_spacing},
         physics={"effects": list(effects)},
     )
+    return dataclasses.replace(sc, run=dataclasses.replace(sc.run, seed=seed))
 
 
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize(
-    ("particle_spacing", "duration"),
-    [pytest.param(5.0, 10.0, id="ci"), pytest.param(2.5, 20.0, id="full", marks=pytest.mark.slow)],
+    ("particle_spacing", "duration", "seed"),
+    [
+        pytest.param(4.0, 10.0, 1, id="ci"),
+        pytest.param(4.0, 10.0, 2, id="ci-seed2"),
+        pytest.param(4.0, 10.0, 6, id="ci-seed6"),
+        pytest.param(2.5, 20.0, 1, id="full", marks=pytest.mark.slow),
+    ],
 )
 @pytest.mark.parametrize(
     "effects",
@@ -50,10 +57,17 @@ def _vent(particle_spacing, duration, effects):
         pytest.param(("viscous", "inertia"), id="inertia"),
     ],
 )
-def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duration, report):
+def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duration, seed, report):
     """1000 m3/s (a large fissure eruption's rate) through a 5 m radius vent on a 2 degree plane;
     particles of ``s^2 h_ref`` (``h_ref = (3 mu Q / rho g)^(1/4) = 5.9 m``) are emitted every few
-    hundredths of a second into a disc that holds about three of them (CI).
+    hundredths of a second into a disc that holds about five of them (CI, 4 m particles).
+
+    CI size and seeds: at 5 m particles (a disc holding three) the outcome hung on the emitter's
+    seed, for either surface gradient: over seeds 1-8 the lubrication run's largest speed was
+    15.9-55.5 m/s with the seed's spiky gradient (seed 2 above the bound) and 12.4-40.1 m/s with
+    the adjoint one (seeds 1 and 6 above). At 4 m all eight stay at 13.7-15.9 m/s (adjoint;
+    spiky 16.7-23.5) and at full size 24.8-28.8 m/s (spiky 27.1-31.6): CI runs 4 m with three
+    seeds, two of them those that broke the 5 m case.
 
     Bound, lubrication: the vent's thickness (:func:`vent_thickness`, 7.7 m) times 1.5 for the
     SPH vent noise, ``h_max = 11.6 m``; the speed at most :func:`physical_speed_bound`, here the
@@ -65,13 +79,12 @@ def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duratio
     accelerate away from the vent, which builds a mound no lubrication argument bounds
     (measured 17.9 m): the bound is the inviscid speed of the thickest column so far
     (:class:`InviscidFromThickestColumn`), no thickness bound is checked, and no advisory is
-    given. Measured (CI): 19.4 m/s without inertia (27.6 m/s at full size, by 19 s; reduced
-    Reynolds number up to 43 and 107, above 1 for 46 % and 62 % of the lava), 8.7 m/s with
-    (10.3 m/s at full size).
+    given. Measured (CI, seeds 1/2/6): 14.2/14.4/15.0 m/s without inertia (26.7 m/s at full
+    size), 9.4/10.0/9.4 m/s with.
 
     Case check: the vent's volume is all there: emitted = Q t to within one particle.
     """
-    sc = _vent(particle_spacing, duration, effects)
+    sc = _vent(particle_spacing, duration, effects, seed)
     grid = terrain_grid(sc)
     low, high = raster_relief(grid)
     slope = steepest_slope(grid)

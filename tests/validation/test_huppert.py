@@ -48,13 +48,28 @@ def test_constant_volume_front_and_exponent(constant_volume):
 
 
 def test_constant_volume_centre_thickness(constant_volume):
+    """The map's thickness over the central disc ``r <= r_N / 4`` against the similarity profile
+    at the same nodes (5 %).
+
+    A disc, not the one node at the centre: that node lies in the gap between the four particles
+    nearest the centre (the initial square lattice keeps its symmetry as it spreads), 3.3 m from
+    each at 3600 s, where the deposit samples their kernels' tails. Measured there at 600 / 1800 /
+    3600 s: -3.1 / -4.6 / -5.4 % (adjoint gradient), -3.9 / -4.0 / -3.8 % (spiky), while the
+    particles' own heights are within +0.2 % (adjoint) and -1.3 % (spiky) of the profile at
+    their radii. The disc means: -1.3 / -1.3 / -1.3 % (adjoint), -3.2 / -2.8 / -2.7 % (spiky).
+    """
     sc, ds = constant_volume
     ini = sc.initial
     volume = np.pi * ini.radius**2 * ini.thickness
+    xx, yy = np.meshgrid(ds.x.values - ini.x, ds.y.values - ini.y)
+    r = np.hypot(xx, yy)
+    mu, rho = sc.lava.viscosity, sc.lava.density
     for t in TIMES:
-        h = ds.lava_thickness_snapshots.sel(time=t).sel(x=ini.x, y=ini.y, method="nearest").item()
-        expected = an.constant_volume_profile(0.0, t, volume, sc.lava.viscosity, sc.lava.density)
-        assert h == pytest.approx(expected, rel=0.05), f"centre thickness at {t} s"
+        disc = r <= 0.25 * an.constant_volume_front(t, volume, mu, rho)
+        assert disc.sum() >= 50
+        h = ds.lava_thickness_snapshots.sel(time=t).values[disc]
+        expected = np.array([an.constant_volume_profile(ri, t, volume, mu, rho) for ri in r[disc]])
+        assert h.mean() == pytest.approx(expected.mean(), rel=0.05), f"centre thickness at {t} s"
 
 
 def test_constant_volume_budget(constant_volume):
