@@ -606,7 +606,7 @@ class SPHSolver:
                 self.x, self.y, self.volume, self.thickness, self.smoothing,
                 tz, tgx, tgy, mob, self.cells, dt,
                 well_balanced=nm.well_balanced, correct=nm.gradient_correction,
-                tol=nm.solver_tolerance,
+                adjoint=nm.gradient_form == "adjoint", tol=nm.solver_tolerance,
             )  # fmt: skip
             c["solve_iterations"] = c.get("solve_iterations", 0) + info["iterations"]
             c["solve_max_residual"] = max(c.get("solve_max_residual", 0.0), info["residual"])

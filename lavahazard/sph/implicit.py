@@ -35,10 +35,18 @@ from .motion import correction_inverse
 from .neighbours import cells_within
 
 
+@nb.njit(inline="always", **JIT)
+def _pair_weight(r, lij, volume_j, thickness_i, thickness_j, adjoint):
+    """``-W'(r)/r`` and the pair's weight of :func:`lavahazard.sph.motion.surface_gradient`."""
+    if adjoint:
+        return -poly6_dw(r, lij) / r, volume_j / thickness_i
+    return -spiky_dw(r, lij) / r, volume_j / thickness_j
+
+
 @nb.njit(**JIT)
 def _lagrangian_rows(
     x, y, volume, thickness, smoothing, terrain_z, terrain_gx, terrain_gy,
-    cell_start, x_min, y_min, cell_size, n_cx, n_cy, well_balanced, correct,
+    cell_start, x_min, y_min, cell_size, n_cx, n_cy, well_balanced, correct, adjoint,
 ):  # fmt: skip
     """COO triplets of the gradient operator ``G`` and the continuity operator ``C``.
 
@@ -46,7 +54,8 @@ def _lagrangian_rows(
     ``dh_i/dt = sum_j V_j (u_i - u_j) . grad W_ij``.
 
     ``grad S_i = (G h)_i + g0_i`` is the corrected, well-balanced SPH gradient of
-    :mod:`lavahazard.sph.motion` (areas ``A_j = V_j / h_j`` frozen at the current heights);
+    :mod:`lavahazard.sph.motion`, either pair weighting (``adjoint``), its weights frozen at the
+    current heights;
     ``C`` is the exact rate of change of the Poly6 summation ``h_i = sum_j V_j W(r_ij, l_i)``
     when the particles move with velocities ``u`` (``l`` held fixed).
     """
@@ -65,10 +74,11 @@ def _lagrangian_rows(
         li = smoothing[i]
         hgx = terrain_gx[i]
         hgy = terrain_gy[i]
-        # the gradient's pairs use the mean support radius (at most (l_i + max l) / 2), the
+        # the gradient's pairs use l_j (adjoint) or the mean support radius (spiky), the
         # continuity's l_i: the first reaches further
+        reach = l_max if adjoint else 0.5 * (li + l_max)
         gx_lo, gx_hi, gy_lo, gy_hi = cells_within(
-            xi, yi, 0.5 * (li + l_max), x_min, y_min, cell_size, n_cx, n_cy
+            xi, yi, reach, x_min, y_min, cell_size, n_cx, n_cy
         )
         mxx = 0.0
         mxy = 0.0
@@ -83,12 +93,11 @@ def _lagrangian_rows(
                 rx = x[j] - xi
                 ry = y[j] - yi
                 r2 = rx * rx + ry * ry
-                lij = 0.5 * (li + smoothing[j])
+                lij = smoothing[j] if adjoint else 0.5 * (li + smoothing[j])
                 if r2 >= lij * lij or r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
-                f = -spiky_dw(r, lij) / r
-                a = volume[j] / thickness[j]
+                f, a = _pair_weight(r, lij, volume[j], thickness[i], thickness[j], adjoint)
                 mxx += a * f * rx * rx
                 mxy += a * f * rx * ry
                 myx += a * f * ry * rx
@@ -126,11 +135,10 @@ def _lagrangian_rows(
                     c_rows.append(i)
                     c_cols.append(2 * j + 1)
                     c_vals.append(-volume[j] * wy)
-                lij = 0.5 * (li + smoothing[j])
+                lij = smoothing[j] if adjoint else 0.5 * (li + smoothing[j])
                 if r2 >= lij * lij or r2 == 0.0:
                     continue
-                f = -spiky_dw(r, lij) / r
-                a = volume[j] / thickness[j]
+                f, a = _pair_weight(r, lij, volume[j], thickness[i], thickness[j], adjoint)
                 wx = lxx * f * rx + lxy * f * ry
                 wy = lyx * f * rx + lyy * f * ry
                 g_rows.append(2 * i)
@@ -176,6 +184,7 @@ def solve_lagrangian(
     *,
     well_balanced=True,
     correct=True,
+    adjoint=True,
     tol=1e-8,
 ):
     """Backward-Euler velocities of the particles, ``u = -M grad S(h*)``, ``h* = h + dt C u``.
@@ -214,6 +223,7 @@ def solve_lagrangian(
         *args,
         well_balanced,
         correct,
+        adjoint,
     )
     G = sp.csr_matrix((gv, (gr, gc)), shape=(2 * n, n))
     C = sp.csr_matrix((cv, (cr, cc)), shape=(n, 2 * n))
