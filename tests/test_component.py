@@ -298,7 +298,9 @@ def test_from_scenario_with_effects_is_simulate(effects, lava):
         # the frozen lava is now ground, for every other component of the model
         dz = _as_raster(grid, "topographic__elevation") - z0.reshape(grid.shape)
         np.testing.assert_allclose(dz, ds.deposit_thickness, atol=1e-12)
-        np.testing.assert_allclose(dz, _as_raster(grid, "lava__deposit_thickness"), atol=0)
+        # dz is a difference of elevations (~100 m): its round-off is ~1e-14 m, which on a
+        # deposit's thinnest edge (1e-9 m) is more than rtol (measured 1.7e-15 m, one node)
+        np.testing.assert_allclose(dz, _as_raster(grid, "lava__deposit_thickness"), atol=1e-12)
         assert dz.sum() * DX**2 == pytest.approx(solid, rel=1e-9)
         budget = comp.active_volume + comp.outflow_volume + solid
         assert budget == pytest.approx(comp.emitted_volume, rel=1e-12)
