@@ -1,6 +1,7 @@
 """Linear stability of the lake at rest as the smoothing length goes from fixed to variable.
 
-Usage: ``python benchmarks/lake_at_rest_stability.py [--density-l variable|uniform] [--step 0.01] [--to 0.4]``.
+Usage: ``python benchmarks/lake_at_rest_stability.py [--density-l variable|uniform]
+[--gradient-form adjoint|spiky] [--step 0.01] [--to 0.4]``.
 
 The case of ``tests/stability/test_closed_pit.py::test_lake_at_rest`` (3000 m3 in a 5 m deep,
 30 m paraboloid pit, 2.5 m particles) is run with a fixed smoothing length until it is at rest
@@ -35,7 +36,7 @@ from lavahazard.sph.neighbours import CELL_FRACTION, build_cell_list
 CENTRE = (40.0, 40.0)
 
 
-def lake_scenario(variable, duration):
+def lake_scenario(variable, duration, gradient_form="adjoint"):
     """The hard case's lake (see the module docstring)."""
     return lh.Scenario.from_dict({
         "run": {"duration": duration, "output_times": []},
@@ -44,7 +45,8 @@ def lake_scenario(variable, duration):
         "lava": {"viscosity": 1.0e5},
         "vents": [{"x": 40.0, "y": 40.0, "radius": 4.0,
                    "effusion_curve": [[0.0, 15.0], [200.0, 15.0], [201.0, 0.0]]}],
-        "numerics": {"particle_spacing": 2.5, "variable_smoothing": variable},
+        "numerics": {"particle_spacing": 2.5, "variable_smoothing": variable,
+                     "gradient_form": gradient_form},
         "output": {"record_interval": 0.0},
     })  # fmt: skip
 
@@ -116,16 +118,19 @@ def rest_state(f, z, iterations=25, tol=1e-9, max_move=0.5):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--density-l", choices=("variable", "uniform"), default="variable")
+    p.add_argument("--gradient-form", choices=("adjoint", "spiky"), default="spiky")
     p.add_argument("--step", type=float, default=0.01)
     p.add_argument("--to", type=float, default=0.4)
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
-    solver, _, _ = build_solver(lake_scenario(False, 8000.0))
+    solver, _, _ = build_solver(lake_scenario(False, 8000.0, a.gradient_form))
     while solver.t < 8000.0 - 1e-9:
         solver.step(8000.0 - solver.t)
     x0, y0 = solver.x.copy(), solver.y.copy()
     n = x0.size
-    solver.numerics = replace(solver.numerics, variable_smoothing=True)
+    solver.numerics = replace(
+        solver.numerics, variable_smoothing=True, gradient_form=a.gradient_form
+    )
     solver.l_min, solver.l_max = solver.l0 / 4.0, solver.l0 * 4.0
     _, l_var = velocities(solver, x0, y0, solver.smoothing, adapt=20)
     density_l = solver.l0 if a.density_l == "uniform" else None

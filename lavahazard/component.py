@@ -299,7 +299,7 @@ class LavaFlowSPH(Component):
         gradient_correction=True,
         gradient_form="adjoint",
         viscosity_smoothing=0.0,
-        min_separation=0.45,
+        min_separation=0.6,
         min_dt=None,
         max_dt=None,
     ):

@@ -607,7 +607,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
         "min_separation": Key(
             "float",
-            default=0.45,
+            default=0.6,
             lo=0.0,
             hi=0.9,
             doc="Particles closer than this many local spacings are pushed apart (0: off).",
@@ -1050,7 +1050,7 @@ class NumericsSection:
     gradient_correction: bool = True
     gradient_form: str = "adjoint"
     viscosity_smoothing: float = 0.0
-    min_separation: float = 0.45
+    min_separation: float = 0.6
     accuracy: str = "balanced"
     min_dt: float | None = None
     max_dt: float | None = None

@@ -179,7 +179,7 @@ class Numerics:
     implicit_tolerance: float = 0.1
     emit_per_step: int = 64
     cell_margin: float = 0.1
-    min_separation: float = 0.45
+    min_separation: float = 0.6
 
     @property
     def particle_volume(self) -> float:

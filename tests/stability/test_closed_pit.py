@@ -155,20 +155,26 @@ def test_lake_at_rest(variable_smoothing, particle_spacing, duration, gradient_f
       under ``1e-3 h_L / R_L``;
     * held: no lava left the pit.
 
-    How it comes to rest (the default adjoint gradient): a few thousand seconds of particle
-    rearrangement (bursts up to 0.5 U), then a decay, exponential with a fixed smoothing length
-    (to round-off, 1e-13 U, by 16 000 s), slower and with late bursts of a few particles with the
-    variable one. Measured at 16 000 s over output intervals of 50, 100, 250 s and none (the
-    record times cut steps, which changes the particles' path), the worst of the four: variable
-    l 1.7e-5 U (s = 2.5 m) and 4.7e-4 U (s = 1.5 m), fixed l 2.6e-13 U and 2.5e-9 U; ripple
-    0.42-0.49 %. At 10 000 s one of the sixteen runs was still moving (variable l, s = 1.5 m, no
-    output interval: 4.2e-3 U), hence the 16 000 s runs (about 30 levelling times ``R_L / U``).
+    How it comes to rest (the default adjoint gradient, ``min_separation = 0.6``): a few thousand
+    seconds of particle rearrangement, then a decay, exponential with a fixed smoothing length
+    (to round-off, 1e-13 U), slower with the variable one. Measured at 16 000 s (about 30
+    levelling times ``R_L / U``) over output intervals of 50, 100, 250 s and none (the record
+    times cut steps, which changes the particles' path), the worst of the four: variable l
+    3.0e-5 U (s = 2.5 m) and 2.4e-4 U (s = 1.5 m), fixed l 1.9e-13 U and 1.2e-12 U; ripple
+    0.41-0.51 %. All sixteen runs were at rest by 10 000 s already (at most 3.7e-4 U); with the
+    push at 0.45 one was not (4.2e-3 U), hence the margin.
     The seed's spiky gradient with the variable smoothing length never comes to rest: the xfail.
     """
     sc = _lake(variable_smoothing, particle_spacing, duration, gradient_form)
     h_max, bound = _pit_bounds(terrain_grid(sc), 5.0, 15.0, 1.0e5, 4.0, math.hypot(80.0, 80.0))
+    # at rest the diffusive limit holds the step near 0.25 s (1.5 m, fixed l): 16 000 s is
+    # about 66 000 steps
     ds, watch = run_case(
-        sc, speed_bound=bound, thickness_bound=h_max, why="(pit: rim + vent current)"
+        sc,
+        speed_bound=bound,
+        thickness_bound=h_max,
+        why="(pit: rim + vent current)",
+        max_steps=100_000,
     )
     s = watch.solver
     assert s.outflow_volume == 0.0
