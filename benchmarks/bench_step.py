@@ -8,7 +8,8 @@ Measured in the same run:
   drops to one thread below ``PARALLEL_MIN_PARTICLES``), and on one thread for the scaling;
 * the same step written as a user without this project would: ``scipy.spatial.cKDTree``
   ``query_pairs`` for the neighbour pairs, Poly6 thickness with each particle's own support
-  radius, the Bonet-Lok corrected, well-balanced spiky gradient, the Newtonian lubrication
+  radius, the Bonet-Lok corrected, well-balanced gradient (the default adjoint weighting), the
+  Newtonian lubrication
   velocity and the separation push, the adaptive ``dt``, an Euler move, removal outside the raster and the
   smoothing-length update, all vectorised with ``np.bincount`` over the pairs. It is checked
   against the solver on the same input (thickness, smoothing length, velocity, position and
@@ -148,13 +149,18 @@ class NumpySPH:
         tgy = _bilinear(self.grad_y, x, y, ta.x0, ta.y0, ta.dx)
         i, j, rx, ry = _directed_pairs(x, y, float(sm.max()))
         r2 = rx * rx + ry * ry
-        lij = 0.5 * (sm[i] + sm[j])
+        adjoint = self.nm.gradient_form == "adjoint"
+        lij = sm[j] if adjoint else 0.5 * (sm[i] + sm[j])
         keep = (r2 < lij * lij) & (r2 > 0.0)
         i, j, rx, ry, r2, lij = i[keep], j[keep], rx[keep], ry[keep], r2[keep], lij[keep]
         r = np.sqrt(r2)
-        f = 30.0 / np.pi * (lij - r) ** 2 / lij**5 / r  # -W'_spiky(r) / r
+        if adjoint:  # the neighbour's own Poly6, weights V_j / h_i (sph/motion.py)
+            f = 24.0 / np.pi * (lij**2 - r2) ** 2 / lij**8  # -W'_poly6(r) / r
+            a = v[j] / h[i]
+        else:
+            f = 30.0 / np.pi * (lij - r) ** 2 / lij**5 / r  # -W'_spiky(r) / r
+            a = v[j] / h[j]
         wx, wy = f * rx, f * ry
-        a = v[j] / h[j]
         s = h + tz
         d = s[j] - s[i] - (tgx[i] * rx + tgy[i] * ry)  # well-balanced difference
         gx = np.bincount(i, a * d * wx, n)
