@@ -125,6 +125,18 @@ def steepest_slope(grid):
     return float(np.max(np.hypot(gx, gy)[~ta.closed]))
 
 
+def viscosity_from_temperature(temperature, lava):
+    """Viscosity (Pa s) of lava at ``temperature`` (K), the scenario's law written out in NumPy.
+
+    Exponential: ``mu = mu_e exp(b (T_e - T))``, ``mu_e`` at the eruption temperature ``T_e``;
+    VFT: ``log10 mu = A + B / (T - C)``, with ``T - C`` at least 1 K.
+    """
+    t = np.asarray(temperature, dtype=float)
+    if lava.viscosity_law == "vft":
+        return 10.0 ** (lava.vft_a + lava.vft_b / np.maximum(t - lava.vft_c, 1.0))
+    return lava.viscosity * np.exp(lava.viscosity_b * (lava.eruption_temperature - t))
+
+
 class InviscidFromThickestColumn:
     """Speed bound that follows the state: :func:`inviscid_speed` of the thickest column so far.
 
@@ -243,6 +255,8 @@ class StepWatch:
     n_dt_checked: int = 0
     step_wall: list = field(default_factory=list)
     step_particles: list = field(default_factory=list)
+    step_start: list = field(default_factory=list)
+    step_dt: list = field(default_factory=list)
     solver: SPHSolver | None = None
     _original: object = None
 
@@ -257,6 +271,8 @@ class StepWatch:
             dt = original(solver, dt_cap)
             watch.step_wall.append(time.perf_counter() - t0)
             watch.step_particles.append(solver.n)
+            watch.step_start.append(before["t"])
+            watch.step_dt.append(dt)
             watch._after(solver, dt, dt_cap, before)
             return dt
 
@@ -282,6 +298,9 @@ class StepWatch:
                 thickness=s.thickness.copy(),
                 smoothing=s.smoothing.copy(),
             )
+            fx = getattr(s, "effects", None)
+            if fx is not None and fx.temperature_viscosity:
+                state["temperature"] = s.temperature.copy()
         return state
 
     def _after(self, s, dt, dt_cap, before):
@@ -375,14 +394,17 @@ class StepWatch:
 
     def _check_dt(self, s, dt, dt_cap, before, speed, where):
         fx = getattr(s, "effects", None)
-        if fx is not None and (fx.bingham or fx.temperature_viscosity):
+        if fx is not None and fx.bingham:
             return  # the mobility is not the Newtonian one checked here
         nm, lava = s.numerics, s.lava
         h, ell = before["thickness"], before["smoothing"]
+        mu = lava.viscosity
+        if "temperature" in before:  # each particle's viscosity at the step's start
+            mu = viscosity_from_temperature(before["temperature"], lava)
         gx = _bilinear(s.grad_x, s.terrain, before["x"], before["y"])
         gy = _bilinear(s.grad_y, s.terrain, before["x"], before["y"])
         steep = 1.0 / (1.0 + gx * gx + gy * gy) ** 2
-        diffusivity = lava.density * lava.gravity * h**3 / (3.0 * lava.viscosity) * steep
+        diffusivity = lava.density * lava.gravity * h**3 / (3.0 * mu) * steep
         limit = nm.c_diff * float(np.min(ell * ell / diffusivity))
         self.n_dt_checked += 1
         if dt < dt_cap * (1 - 1e-12):  # a capped step may be shorter than every limit
@@ -415,15 +437,24 @@ class StepWatch:
 def check_outputs(ds, scenario):
     """Check a dataset: finite outputs, arrival NaN exactly where no lava came, the budget.
 
-    Every floating-point variable and coordinate is finite, but for two that hold NaN by
-    contract: ``arrival_time`` (where lava never came) and ``topographic__elevation`` (at
-    nodata nodes), which must hold no infinity.
+    Every floating-point variable and coordinate is finite, but for those that hold NaN by
+    contract, which must hold no infinity: ``arrival_time`` (where lava never came),
+    ``topographic__elevation`` (at nodata nodes) and, with cooling, ``lava_temperature``
+    (exactly where the node holds no lava: at most 1e-3 of the thickness threshold) and
+    ``max_surface_temperature`` (where no lava ever was); temperatures lie between the ambient
+    and the eruption temperature.
     """
+    nan_by_contract = (
+        "arrival_time",
+        "topographic__elevation",
+        "lava_temperature",
+        "max_surface_temperature",
+    )
     for name, var in {**ds.coords, **ds.data_vars}.items():
         if not np.issubdtype(var.dtype, np.floating):
             continue
         v = var.values
-        if name in ("arrival_time", "topographic__elevation"):
+        if name in nan_by_contract:
             assert not np.any(np.isinf(v)), f"infinite values in {name}"
         else:
             assert np.all(np.isfinite(v)), (
@@ -431,6 +462,16 @@ def check_outputs(ds, scenario):
             )
     for name in ("lava_thickness", "max_lava_thickness"):
         assert np.all(ds[name].values >= 0.0), f"negative {name}"
+    if "lava_temperature" in ds:
+        lava = ds["lava_thickness"].values > 1e-3 * scenario.output.thickness_threshold
+        temp = ds["lava_temperature"].values
+        np.testing.assert_array_equal(np.isfinite(temp), lava)
+        hot = ds["max_surface_temperature"].values
+        assert np.all(ds["max_lava_thickness"].values[np.isfinite(hot)] > 0.0)
+        lo, hi = scenario.lava.ambient_temperature, scenario.lava.eruption_temperature
+        for name, t in (("lava_temperature", temp), ("max_surface_temperature", hot)):
+            t = t[np.isfinite(t)]
+            assert np.all((t >= lo - 1e-9) & (t <= hi + 1e-9)), f"{name} outside [{lo}, {hi}] K"
     arrival = ds["arrival_time"].values
     assert not np.any(np.isinf(arrival)), "infinite arrival time"
     reached = ds["max_lava_thickness"].values >= scenario.output.thickness_threshold
