@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 import datetime
 import functools
 import math
@@ -787,7 +788,13 @@ def _run_case(case: Case, numerics: dict, time_limit: float | None = None) -> tu
         / float(a["emitted_volume_m3"]),
     }
     out.update(case.measure(ds))
-    return out, scenario.numerics
+    nm = scenario.numerics
+    if nm.min_separation is None:  # the integrator's default, as the solver got it
+        from .solver import default_min_separation
+
+        push = default_min_separation(nm.integrator, nm.implicit_solve)
+        nm = dataclasses.replace(nm, min_separation=push)
+    return out, nm
 
 
 def run_row(row: Row, cases: Sequence[Case], *, time_limit: float | None = RUN_TIME_LIMIT) -> dict:

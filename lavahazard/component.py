@@ -50,7 +50,7 @@ from .effects import Effects
 from .errors import ScenarioError
 from .fields import LANDLAB_FIELDS
 from .recording import GridRecorder
-from .solver import LavaProperties, Numerics, SPHSolver
+from .solver import LavaProperties, Numerics, SPHSolver, default_min_separation
 from .sph.terrain_sampling import terrain_gradient
 from .terrain import terrain_arrays
 from .vents import Vent, lattice_in_cylinder
@@ -177,7 +177,8 @@ class LavaFlowSPH(Component):
     viscosity_smoothing : float, optional
         Weight (0..1) of the neighbour average in the velocity smoothing.
     min_separation : float, optional
-        Particles closer than this many local spacings (0..0.9) are pushed apart; 0: off.
+        Particles closer than this many local spacings (0..0.9) are pushed apart; 0: off;
+        ``None`` (default) for the integrator's (:func:`lavahazard.solver.default_min_separation`).
     min_dt, max_dt : float, optional
         Smallest internal step before the run stops with an error, and largest internal
         step (s); no limits by default.
@@ -299,7 +300,7 @@ class LavaFlowSPH(Component):
         gradient_correction=True,
         gradient_form="adjoint",
         viscosity_smoothing=0.0,
-        min_separation=0.6,
+        min_separation=None,
         min_dt=None,
         max_dt=None,
     ):
@@ -351,7 +352,11 @@ class LavaFlowSPH(Component):
             gradient_correction=bool(gradient_correction),
             gradient_form=self._check("numerics", "gradient_form", gradient_form),
             viscosity_smoothing=self._check("numerics", "viscosity_smoothing", viscosity_smoothing),
-            min_separation=self._check("numerics", "min_separation", min_separation),
+            min_separation=(
+                default_min_separation(integrator)
+                if min_separation is None
+                else self._check("numerics", "min_separation", min_separation)
+            ),
             min_dt=None if min_dt is None else self._check("numerics", "min_dt", min_dt),
             max_dt=None if max_dt is None else self._check("numerics", "max_dt", max_dt),
         )

@@ -607,10 +607,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
         "min_separation": Key(
             "float",
-            default=0.6,
             lo=0.0,
             hi=0.9,
             doc="Particles closer than this many local spacings are pushed apart (0: off).",
+            default_doc="0.6; 0.45 with the implicit integrator's grid solve",
         ),
         "min_dt": Key(
             "float",
@@ -1020,9 +1020,10 @@ class NumericsSection:
         ``"adjoint"`` or ``"spiky"``: the surface gradient's pair weighting.
     viscosity_smoothing : float
         Neighbour-average weight of the viscous mobility, in [0, 1].
-    min_separation : float
+    min_separation : float or None
         Closest approach of two particles before they are pushed apart, in local spacings,
-        in [0, 0.9]; 0 switches the push off.
+        in [0, 0.9]; 0 switches the push off; ``None`` for the integrator's default
+        (:func:`lavahazard.solver.default_min_separation`).
     accuracy : str
         ``"fast"``, ``"balanced"`` or ``"accurate"``: the :data:`PRESETS` entry that filled
         in the keys the scenario did not set.
@@ -1050,7 +1051,7 @@ class NumericsSection:
     gradient_correction: bool = True
     gradient_form: str = "adjoint"
     viscosity_smoothing: float = 0.0
-    min_separation: float = 0.6
+    min_separation: float | None = None
     accuracy: str = "balanced"
     min_dt: float | None = None
     max_dt: float | None = None

@@ -21,7 +21,7 @@ from .effects import Effects
 from .errors import LavaHazardWarning, ScenarioError
 from .maps import build_dataset
 from .recording import GridRecorder
-from .solver import LavaProperties, Numerics, SPHSolver
+from .solver import LavaProperties, Numerics, SPHSolver, default_min_separation
 from .terrain import load_terrain, terrain_arrays
 from .vents import Vent, lattice_in_box, lattice_in_cylinder
 
@@ -138,7 +138,11 @@ def build_solver(scenario, grid=None):
         gradient_correction=nm.gradient_correction,
         gradient_form=nm.gradient_form,
         viscosity_smoothing=nm.viscosity_smoothing,
-        min_separation=nm.min_separation,
+        min_separation=(
+            nm.min_separation
+            if nm.min_separation is not None
+            else default_min_separation(nm.integrator, nm.implicit_solve)
+        ),
         min_dt=nm.min_dt,
         max_dt=nm.max_dt,
         max_height_change=nm.max_height_change,

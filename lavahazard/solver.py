@@ -102,6 +102,23 @@ class LavaProperties:
         return self.density * self.gravity * thickness**3 / (3.0 * self.viscosity)
 
 
+#: Default separation push (local spacings) of the particle gradient's integrators: Euler,
+#: Heun and the implicit particle solve. With the adjoint gradient a 2 cm sheet on 10 degrees
+#: reached 1.34 h0 at 0.45 and 1.17 h0 at 0.6 (docs/physics.md).
+MIN_SEPARATION = 0.6
+#: Default of the implicit grid solve, whose particles move with the grid's solved lava, not
+#: with their own gradient: 0.45, as before session 8; at 0.6 six hours of the ten-day scene
+#: with cooling took 152-162 s against 79-91 s (both gradient forms), for the same runout.
+MIN_SEPARATION_GRID_IMPLICIT = 0.45
+
+
+def default_min_separation(integrator: str, implicit_solve: str = "grid") -> float:
+    """The separation push (local spacings) a scenario gets when it does not set one."""
+    if integrator == "implicit" and implicit_solve == "grid":
+        return MIN_SEPARATION_GRID_IMPLICIT
+    return MIN_SEPARATION
+
+
 @dataclass(frozen=True)
 class Numerics:
     """Numerical parameters of the solver (see ``docs/accuracy.md`` for their cost).
@@ -154,7 +171,7 @@ class Numerics:
     min_separation : float
         Particles closer than this many local spacings (``sqrt(V/h)``, at most the nominal
         spacing) are pushed apart (:func:`lavahazard.sph.motion.separation_push`); 0 switches
-        the push off.
+        the push off. A scenario that does not set it gets :func:`default_min_separation`.
     """
 
     particle_spacing: float = 2.0
@@ -179,7 +196,7 @@ class Numerics:
     implicit_tolerance: float = 0.1
     emit_per_step: int = 64
     cell_margin: float = 0.1
-    min_separation: float = 0.6
+    min_separation: float = MIN_SEPARATION
 
     @property
     def particle_volume(self) -> float:
