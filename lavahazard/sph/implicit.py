@@ -30,17 +30,9 @@ import numba as nb
 import numpy as np
 
 from .._jit import JIT
-from .kernels import poly6_dw, spiky_dw
-from .motion import correction_inverse
+from .kernels import poly6_dw
+from .motion import correction_inverse, pair_weight
 from .neighbours import cells_within
-
-
-@nb.njit(inline="always", **JIT)
-def _pair_weight(r, lij, volume_j, thickness_i, thickness_j, adjoint):
-    """``-W'(r)/r`` and the pair's weight of :func:`lavahazard.sph.motion.surface_gradient`."""
-    if adjoint:
-        return -poly6_dw(r, lij) / r, volume_j / thickness_i
-    return -spiky_dw(r, lij) / r, volume_j / thickness_j
 
 
 @nb.njit(**JIT)
@@ -97,7 +89,7 @@ def _lagrangian_rows(
                 if r2 >= lij * lij or r2 == 0.0:
                     continue
                 r = math.sqrt(r2)
-                f, a = _pair_weight(r, lij, volume[j], thickness[i], thickness[j], adjoint)
+                f, a = pair_weight(r, lij, volume[j], thickness[i], thickness[j], adjoint)
                 mxx += a * f * rx * rx
                 mxy += a * f * rx * ry
                 myx += a * f * ry * rx
@@ -138,7 +130,7 @@ def _lagrangian_rows(
                 lij = smoothing[j] if adjoint else 0.5 * (li + smoothing[j])
                 if r2 >= lij * lij or r2 == 0.0:
                     continue
-                f, a = _pair_weight(r, lij, volume[j], thickness[i], thickness[j], adjoint)
+                f, a = pair_weight(r, lij, volume[j], thickness[i], thickness[j], adjoint)
                 wx = lxx * f * rx + lxy * f * ry
                 wy = lyx * f * rx + lyy * f * ry
                 g_rows.append(2 * i)

@@ -70,6 +70,18 @@ def correction_inverse(mxx, mxy, myx, myy):
 
 
 @nb.njit(inline="always", **JIT)
+def pair_weight(r, lij, volume_j, thickness_i, thickness_j, adjoint):
+    """``-W'(r)/r`` (m-4) and the pair's weight ``w_ij`` (m2) of the surface gradient.
+
+    ``adjoint``: Poly6 at ``lij = l_j`` and ``V_j / h_i``; else spiky at the pair's mean
+    radius and the area ``V_j / h_j`` (the module docstring).
+    """
+    if adjoint:
+        return -poly6_dw(r, lij) / r, volume_j / thickness_i
+    return -spiky_dw(r, lij) / r, volume_j / thickness_j
+
+
+@nb.njit(inline="always", **JIT)
 def separation_push(i, j, rx, ry, r2, area_i, area_j, alpha, area_ref):
     """Push (m) on particle ``i`` from ``j`` when they are closer than ``alpha`` local spacings.
 
@@ -202,12 +214,7 @@ def surface_gradient(
                     continue
                 r = math.sqrt(r2)
                 # grad_i W(x_i - x_j) = W'(r) (x_i - x_j) / r = -W'(r) (x_j - x_i) / r
-                if adjoint:
-                    a = volume[j] / thickness[i]
-                    f = -poly6_dw(r, lij) / r
-                else:
-                    a = aj
-                    f = -spiky_dw(r, lij) / r
+                f, a = pair_weight(r, lij, volume[j], thickness[i], thickness[j], adjoint)
                 wx = f * rx
                 wy = f * ry
                 if well_balanced:
