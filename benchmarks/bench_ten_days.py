@@ -1,8 +1,11 @@
 """The ten-day eruption (``scenarios/ten_day_eruption.toml``) with the implicit and the explicit integrator.
 
-Usage: ``python benchmarks/bench_ten_days.py [--days D] [--json out.json]``. Prints, for each
-integrator, the wall time, the steps, the step sizes and the volume budget, measured in
-the same run on the same machine.
+Usage: ``python benchmarks/bench_ten_days.py [--days D] [--integrators euler,implicit]
+[--baseline REV] [--json out.json]``. Prints, for each integrator, the wall time, the steps, the
+step sizes and the volume budget, measured in the same run on the same machine. Each integrator
+first runs ten minutes of the scene, so the timed run is the first after compilation.
+``--baseline REV`` runs the same measurement first on git revision ``REV`` (a temporary
+worktree, imported in a subprocess) and prints its rows beside these.
 """
 
 from __future__ import annotations
@@ -11,6 +14,9 @@ import argparse
 import json
 import os
 import platform
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -26,7 +32,10 @@ def main(argv=None):
     p.add_argument("--days", type=float, default=10.0)
     p.add_argument("--integrators", default="implicit,euler")
     p.add_argument("--json", default=None)
+    p.add_argument("--baseline", default=None, help="git revision measured first, in a worktree")
+    p.add_argument("--no-warmup", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args(argv)
+    baseline = _baseline(a) if a.baseline else []
     base = lh.Scenario.from_toml(ROOT / "scenarios" / "ten_day_eruption.toml")
     duration = a.days * 86400.0
     rows = []
@@ -34,6 +43,8 @@ def main(argv=None):
         sc = base.with_overrides(
             [f"run.duration={duration}", "run.output_times=[]", f"numerics.integrator={integ}"]
         )
+        if not a.no_warmup:
+            lh.simulate(sc.with_overrides(["run.duration=600"]))  # compile, once per machine
         t0 = time.perf_counter()
         ds = lh.simulate(sc)
         wall = time.perf_counter() - t0
@@ -61,16 +72,46 @@ def main(argv=None):
             f"volume error {row['volume_error']:.1e}, finite {finite}",
             flush=True,
         )
+    for row in baseline:
+        print(
+            f"baseline {a.baseline} {row['integrator']}: {row['wall_s']:.1f} s wall, "
+            f"{row['n_steps']:.0f} steps, volume error {row['volume_error']:.1e}"
+        )
     if a.json:
         Path(a.json).write_text(
             json.dumps(
                 {
                     "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
                     "rows": rows,
+                    "baseline": {"revision": a.baseline, "rows": baseline} if a.baseline else None,
                 },
                 indent=1,
             )
         )
+
+
+def _baseline(a):
+    """This benchmark's rows at git revision ``a.baseline``, measured now in a worktree."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "baseline"
+        subprocess.run(
+            ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), a.baseline],
+            check=True, capture_output=True,
+        )  # fmt: skip
+        try:
+            out = Path(tmp) / "baseline.json"
+            cmd = [sys.executable, str(tree / "benchmarks" / "bench_ten_days.py"),
+                   "--days", str(a.days), "--integrators", a.integrators, "--json", str(out)]  # fmt: skip
+            env = {**os.environ, "PYTHONPATH": str(tree)}
+            warm = cmd[:3] + ["0.007"] + cmd[4:6]  # ten minutes: compile into the disk cache
+            subprocess.run(warm, check=True, cwd=tree, env=env, capture_output=True)
+            subprocess.run(cmd, check=True, cwd=tree, env=env)
+            return json.loads(out.read_text())["rows"]
+        finally:
+            subprocess.run(
+                ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
+                check=False, capture_output=True,
+            )  # fmt: skip
 
 
 if __name__ == "__main__":

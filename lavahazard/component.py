@@ -542,11 +542,7 @@ class LavaFlowSPH(Component):
         vent = Vent(points[0][0], points[0][1], radius, times, rates, far_x, far_y)
         self._vents.append(vent)
         if self._solver is not None:
-            # The solver's emitter has no public "add a vent" yet: extend its per-vent state.
-            em = self._solver.emitter
-            em.vents.append(vent)
-            em.backlog = np.append(em.backlog, 0.0)
-            em.requested = np.append(em.requested, 0.0)
+            self._solver.emitter.add_vent(vent)
 
     def add_lava(self, x, y, thickness, radius):
         """Place a cylinder of lava at rest, centred on ``(x, y)`` (m).

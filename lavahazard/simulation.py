@@ -27,6 +27,10 @@ from .vents import Vent, lattice_in_box, lattice_in_cylinder
 
 __all__ = ["simulate", "build_solver", "post_eruption_terrain"]
 
+#: Steps the solver takes in one call between records, at most: the progress bar and a
+#: Ctrl-C are served between calls (a few tenths of a second of compiled steps).
+CHUNK_STEPS = 2000
+
 
 def _vents(scenario):
     vents = []
@@ -270,13 +274,17 @@ def _run_loop(solver, recorder, stops, interval, bar, check_interrupt):
     recorder.record(0.0, solver)
     last_record = 0.0
     for stop in stops:
-        while solver.t < stop - 1e-9 * max(stop, 1.0):
-            cap = stop - solver.t
-            if interval > 0.0:
-                cap = min(cap, max(last_record + interval - solver.t, 1e-12 * stop))
-            solver.step(cap)
+        tol_stop = 1e-9 * max(stop, 1.0)
+        while solver.t < stop - tol_stop:
+            # to the output time, or to the next record: the solver's steps in one call
+            t_end, tol, min_cap = stop, tol_stop, 0.0
+            if interval > 0.0 and last_record + interval < stop:
+                t_end, tol, min_cap = last_record + interval, 1e-12 * stop, 1e-12 * stop
+            solver.advance(
+                t_end, tol=tol, min_cap=min_cap, max_steps=1 if interval == 0.0 else CHUNK_STEPS
+            )
             check_interrupt()
-            at_stop = solver.t >= stop - 1e-9 * max(stop, 1.0)
+            at_stop = solver.t >= stop - tol_stop
             if at_stop:
                 solver.t = stop  # land exactly on the output time
             if interval == 0.0 or at_stop or solver.t >= last_record + interval - 1e-12 * stop:

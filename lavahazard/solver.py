@@ -27,13 +27,10 @@ from .sph.density import column_thickness
 from .sph.motion import (
     KINEMATIC_WAVE_FACTOR,
     inertial_velocity,
-    lubrication_velocity,
     reduced_reynolds,
-    smooth_velocity,
-    step_limits,
     surface_gradient,
 )
-from .sph.neighbours import CELL_FRACTION, build_cell_list
+from .sph.neighbours import CELL_FRACTION, CellList, build_cell_list
 from .sph.terrain_sampling import outside_mask, sample_terrain, terrain_gradient
 from .terrain import TerrainArrays
 from .vents import VentEmitter
@@ -461,18 +458,6 @@ class SPHSolver:
         self._push = (px, py)
         return gx, gy, mob
 
-    def _lubrication(self, x, y, thickness):
-        gx, gy, mob = self._surface(x, y, thickness)
-        n = x.shape[0]
-        ux, uy = lubrication_velocity(gx, gy, mob, np.empty(n), np.empty(n))
-        nm = self.numerics
-        if nm.viscosity_smoothing > 0.0:
-            ux, uy = smooth_velocity(
-                x, y, self.volume, thickness, self.smoothing, ux, uy, *self._cell_args(),
-                nm.viscosity_smoothing, np.empty(n), np.empty(n),
-            )  # fmt: skip
-        return ux, uy, gx, gy, mob
-
     def _emission_limit(self):
         """Longest step (s) that emits at most about one particle per vent.
 
@@ -486,44 +471,6 @@ class SPHSolver:
         q = max((v.rate(self.t) for v in self.emitter.vents), default=0.0)
         k = nm.emit_per_step if nm.integrator == "implicit" else 1
         return k * self.emitter.particle_volume / q if q > 0.0 else math.inf
-
-    def _choose_dt(self, ux, uy, mob, dt_cap):
-        nm = self.numerics
-        dt_cap = min(dt_cap, self._emission_limit())
-        wave = self.lava.gravity if self.effects.inertia else 0.0
-        if self.effects.inertia:
-            ux = np.maximum(np.abs(ux), np.abs(self.ux))
-            uy = np.maximum(np.abs(uy), np.abs(self.uy))
-        adv, dif, i_adv, i_dif = step_limits(
-            self.smoothing, self.thickness, ux, uy, mob, wave, KINEMATIC_WAVE_FACTOR
-        )
-        dt_adv = nm.c_adv * adv
-        dt_dif = nm.c_diff * dif
-        dt = min(dt_adv, dt_dif)
-        if dt < self.dt_floor and dt < dt_cap:
-            i = i_dif if dt_dif <= dt_adv else i_adv
-            which = "diffusive" if dt_dif <= dt_adv else "advective"
-            raise SolverError(
-                f"time step collapsed to {dt:.3e} s (floor {self.dt_floor:.3e} s) "
-                f"at t = {self.t:.6g} s: "
-                f"the {which} limit at particle ({self.x[i]:.2f}, {self.y[i]:.2f}) m "
-                "with thickness "
-                f"{self.thickness[i]:.3g} m, speed {math.hypot(ux[i], uy[i]):.3g} m/s; "
-                "raise the viscosity or the particle spacing, or set [numerics] min_dt"
-            )
-        if nm.max_dt is not None:
-            dt_cap = min(dt_cap, nm.max_dt)
-        if not math.isfinite(dt):
-            dt = dt_cap
-        c = self.counters
-        if dt >= dt_cap:
-            dt = dt_cap
-            c.n_capped += 1
-        elif dt_dif <= dt_adv:
-            c.n_diffusive_limited += 1
-        else:
-            c.n_advective_limited += 1
-        return dt
 
     def _track_reynolds(self, ux, uy, mob):
         """Keep the largest reduced Reynolds number of the lubrication law, and where it was.
@@ -965,35 +912,27 @@ class SPHSolver:
         return dt
 
     def _step(self, dt_cap):
-        nm, fx = self.numerics, self.effects
+        if self.numerics.integrator != "implicit":
+            t0 = self.t
+            self._advance_explicit(t0 + dt_cap, 0.0, 0.0, 1)
+            return self.t - t0
+        fx = self.effects
         dt = min(dt_cap, self._emission_limit())
         if self.n:
-            if nm.integrator == "implicit":
-                step = self._implicit_grid if nm.implicit_solve == "grid" else self._implicit
-                ux, uy, mob, dt = step(dt_cap)
-                gx, gy = self._implicit_gradient
-            else:
-                ux, uy, gx, gy, mob = self._lubrication(self.x, self.y, self.thickness)
+            step = self._implicit_grid if self.numerics.implicit_solve == "grid" else self._implicit
+            ux, uy, mob, dt = step(dt_cap)
+            gx, gy = self._implicit_gradient
             if not (np.all(np.isfinite(ux)) and np.all(np.isfinite(uy))):
                 raise SolverError(f"non-finite velocity at t = {self.t:.6g} s ({self.n} particles)")
-            if nm.integrator != "implicit":
-                dt = self._choose_dt(ux, uy, mob, dt_cap)
             if not fx.inertia:
-                # the lubrication law's range, for either integrator (the advisory)
+                # the lubrication law's range (the advisory)
                 rx, ry = self.__dict__.pop("_reynolds_velocity", (ux, uy))
                 self.reynolds["share_time"] += self._track_reynolds(rx, ry, mob) * dt
             if fx.inertia:
                 ux, uy = inertial_velocity(
-                    gx,
-                    gy,
-                    mob,
-                    self.ux,
-                    self.uy,
-                    dt,
-                    self.lava.gravity,
-                    np.empty(self.n),
-                    np.empty(self.n),
-                )
+                    gx, gy, mob, self.ux, self.uy, dt, self.lava.gravity,
+                    np.empty(self.n), np.empty(self.n),
+                )  # fmt: skip
             self.at_rest = fx.bingham and not np.any(mob > 0.0)
             if fx.cooling:
                 self._heat(dt)
@@ -1007,21 +946,11 @@ class SPHSolver:
             c.dt_min = min(c.dt_min, dt)
             c.dt_max = max(c.dt_max, dt)
             c.dt_last = dt
-            if self.n and nm.integrator == "heun" and not fx.inertia:
-                x0, y0, u0x, u0y = self.x, self.y, ux, uy
-                self.x = x0 + dt * u0x
-                self.y = y0 + dt * u0y
-                x0, y0, u0x, u0y, px, py = self._prepare_predicted((x0, y0, u0x, u0y, px, py))
-                u1x, u1y, _, _, _ = self._lubrication(self.x, self.y, self.thickness)
-                self.ux = 0.5 * (u0x + u1x)
-                self.uy = 0.5 * (u0y + u1y)
-                self.x = x0 + dt * self.ux
-                self.y = y0 + dt * self.uy
-            elif self.n:
+            if self.n:
                 self.ux, self.uy = ux, uy
                 self.x = self.x + dt * ux
                 self.y = self.y + dt * uy
-            if nm.min_separation > 0.0 and self.n:
+            if self.numerics.min_separation > 0.0 and self.n:
                 self.x = self.x + px
                 self.y = self.y + py
         else:
@@ -1038,6 +967,167 @@ class SPHSolver:
         self.prepare()
         return dt
 
+    def advance(self, t_end: float, *, tol: float = 0.0, min_cap: float = 0.0,
+                max_steps: int = 1 << 62) -> None:  # fmt: skip
+        """Step until ``t_end`` (s), within ``tol`` (s), ``max_steps`` steps at most.
+
+        Each step is capped at ``max(t_end - t, min_cap)``; the run also stops when nothing is
+        left to move (:meth:`stop_reason`). The explicit integrators take these steps in one
+        compiled loop (:func:`lavahazard.sph.explicit.advance`); the implicit one step by step.
+        :meth:`prepare` must have been called at the current positions.
+        """
+        if self.numerics.integrator == "implicit":
+            self.advance_by_steps(t_end, tol=tol, min_cap=min_cap, max_steps=max_steps)
+            return
+        t_wall = _time.perf_counter()
+        with threads_for(self.n):
+            self._advance_explicit(t_end, tol, min_cap, max_steps)
+        self.counters.wall_time_s += _time.perf_counter() - t_wall
+
+    def advance_by_steps(self, t_end: float, *, tol: float = 0.0, min_cap: float = 0.0,
+                         max_steps: int = 1 << 62) -> None:  # fmt: skip
+        """:meth:`advance`, one :meth:`step` at a time (the implicit integrator's way).
+
+        The explicit integrators give the same steps either way; tests that check the state
+        after every step (``tests/stability``) run them so.
+        """
+        taken = 0
+        while self.t < t_end - tol and taken < max_steps and not self.stopped():
+            self.step(max(t_end - self.t, min_cap))
+            taken += 1
+
+    def _explicit_constants(self):
+        """The compiled loop's inputs that do not change during a run (built once)."""
+        if getattr(self, "_explicit_args", None) is not None:
+            return self._explicit_args
+        from .physics.viscosity import EXPONENTIAL, VFT
+        from .sph import explicit as ex
+        from .sph.terrain_sampling import GRADIENT_SCHEMES
+
+        nm, lava, fx = self.numerics, self.lava, self.effects
+        arr = np.zeros(ex.N_NUMERICS)
+        arr[ex.NM_C_ADV] = nm.c_adv
+        arr[ex.NM_C_DIFF] = nm.c_diff
+        arr[ex.NM_WAVE_FACTOR] = KINEMATIC_WAVE_FACTOR
+        arr[ex.NM_MAX_DT] = nm.max_dt if nm.max_dt is not None else math.inf
+        arr[ex.NM_DT_FLOOR] = self.dt_floor
+        arr[ex.NM_MIN_SEPARATION] = nm.min_separation
+        arr[ex.NM_REFERENCE_AREA] = nm.particle_spacing**2
+        arr[ex.NM_VISCOSITY_SMOOTHING] = nm.viscosity_smoothing
+        arr[ex.NM_ETA] = nm.smoothing_factor
+        arr[ex.NM_L_MIN] = self.l_min
+        arr[ex.NM_L_MAX] = self.l_max
+        arr[ex.NM_CELL_MARGIN] = nm.cell_margin
+        arr[ex.NM_CELL_FRACTION] = CELL_FRACTION
+        arr[ex.NM_REYNOLDS] = REYNOLDS_ADVISORY
+        arr[ex.NM_VARIABLE_SMOOTHING] = 1.0 if nm.variable_smoothing else 0.0
+        law = VFT if lava.viscosity_law == "vft" else EXPONENTIAL
+        visc = np.array([law, lava.viscosity, lava.eruption_temperature, lava.viscosity_b,
+                         lava.vft_a, lava.vft_b, lava.vft_c], dtype=np.float64)  # fmt: skip
+        yld = np.array([lava.yield_strength, lava.eruption_temperature, lava.yield_b,
+                        lava.yield_c], dtype=np.float64)  # fmt: skip
+        cooling = np.array([lava.density, lava.heat_capacity, lava.ambient_temperature,
+                            lava.emissivity, lava.convective_coefficient,
+                            lava.ground_conductivity / lava.ground_layer,
+                            lava.solidus_temperature], dtype=np.float64)  # fmt: skip
+        self._explicit_args = dict(
+            scheme=GRADIENT_SCHEMES[nm.terrain_gradient],
+            numerics=arr,
+            viscosity_law=visc if fx.temperature_viscosity else None,
+            yield_law=yld if (fx.temperature_viscosity and fx.bingham) else None,
+            cooling=cooling,
+            heat_kappa=(
+                lava.thermal_conductivity / (lava.density * lava.heat_capacity)
+                if fx.heat_diffusion
+                else None
+            ),
+            inertia=lava.gravity if fx.inertia else None,
+        )
+        return self._explicit_args
+
+    def _advance_explicit(self, t_end, tol, min_cap, max_steps):
+        """Euler or Heun steps in the compiled loop, until ``t_end`` (s) or ``max_steps``."""
+        from .sph import explicit as ex
+
+        a = self._explicit_constants()
+        nm, lava, fx, em, ta = self.numerics, self.lava, self.effects, self.emitter, self.terrain
+        cnt = self.counters
+        ic = np.array([cnt.n_steps, cnt.particle_steps, cnt.n_advective_limited,
+                       cnt.n_diffusive_limited, cnt.n_capped, cnt.extra.get("n_frozen", 0)],
+                      dtype=np.int64)  # fmt: skip
+        fc = np.zeros(ex.N_FLOAT_COUNTERS)
+        fc[ex.FC_DT_MIN], fc[ex.FC_DT_MAX], fc[ex.FC_DT_LAST] = cnt.dt_min, cnt.dt_max, cnt.dt_last
+        fc[ex.FC_EMITTED] = self.emitted_volume
+        fc[ex.FC_OUTFLOW] = self.outflow_volume
+        fc[ex.FC_SOLIDIFIED] = self.solidified_volume
+        fc[ex.FC_RE_MAX] = self.reynolds["max"]
+        fc[ex.FC_RE_SHARE_TIME] = self.reynolds["share_time"]
+        info = np.zeros(8)
+        times = np.concatenate([v.times for v in em.vents]) if em.vents else np.zeros(0)
+        rates = np.concatenate([v.rates for v in em.vents]) if em.vents else np.zeros(0)
+        offsets = np.cumsum([0] + [v.times.size for v in em.vents]).astype(np.intp)
+        geometry = em.geometry()
+        steps0 = cnt.n_steps
+        while True:
+            c = self.cells
+            if c is None or self.n == 0:
+                c = build_cell_list(self.x, self.y, 1.0)
+            res = ex.advance(
+                self.x, self.y, self.volume, self.thickness, self.smoothing, self.ux, self.uy,
+                self.temperature if fx.cooling else None,
+                c.cell_start, c.x_min, c.y_min, c.cell_size, c.n_cx, c.n_cy, self.at_rest,
+                ta.elevation, self.grad_x, self.grad_y, ta.closed, self.deposit,
+                ta.x0, ta.y0, ta.dx, a["scheme"],
+                times, rates, offsets, geometry, em.backlog, em.requested,
+                em.candidates_x, em.candidates_y, em.candidates_next, em.candidates_filled,
+                em.particle_volume, 2.0 * em.spacing, nm.particle_thickness, self.l0,
+                lava.eruption_temperature,
+                a["numerics"], nm.well_balanced, nm.gradient_correction,
+                nm.gradient_form == "adjoint", nm.integrator == "heun",
+                fx.rheology, lava.density, lava.gravity, self._mu, self._tau,
+                a["viscosity_law"], a["yield_law"], a["cooling"], a["heat_kappa"], a["inertia"],
+                self.t, t_end, tol, min_cap, max_steps - (int(ic[ex.IC_STEPS]) - steps0),
+                ic, fc, info,
+            )  # fmt: skip
+            (self.x, self.y, self.volume, self.thickness, self.smoothing, self.ux, self.uy,
+             temperature, cells, self.t, status, self.at_rest) = res  # fmt: skip
+            if fx.cooling:
+                self.temperature = temperature
+            self.cells = CellList(*cells)
+            if status == ex.NEED_CANDIDATES:
+                em.top_up(int(info[0]), int(info[1]))
+                continue
+            break
+        cnt.n_steps, cnt.particle_steps = int(ic[ex.IC_STEPS]), int(ic[ex.IC_PARTICLE_STEPS])
+        cnt.n_advective_limited = int(ic[ex.IC_ADVECTIVE])
+        cnt.n_diffusive_limited = int(ic[ex.IC_DIFFUSIVE])
+        cnt.n_capped = int(ic[ex.IC_CAPPED])
+        if ic[ex.IC_FROZEN]:
+            cnt.extra["n_frozen"] = int(ic[ex.IC_FROZEN])
+        cnt.dt_min, cnt.dt_max, cnt.dt_last = fc[ex.FC_DT_MIN], fc[ex.FC_DT_MAX], fc[ex.FC_DT_LAST]
+        self.emitted_volume = float(fc[ex.FC_EMITTED])
+        self.outflow_volume = float(fc[ex.FC_OUTFLOW])
+        self.solidified_volume = float(fc[ex.FC_SOLIDIFIED])
+        r = self.reynolds
+        if fc[ex.FC_RE_MAX] > r["max"]:
+            r.update(
+                max=float(fc[ex.FC_RE_MAX]), t=float(fc[ex.FC_RE_T]), x=float(fc[ex.FC_RE_X]),
+                y=float(fc[ex.FC_RE_Y]), thickness=float(fc[ex.FC_RE_H]),
+                speed=float(fc[ex.FC_RE_SPEED]),
+            )  # fmt: skip
+        r["share_time"] = float(fc[ex.FC_RE_SHARE_TIME])
+        if status == ex.NON_FINITE:
+            raise SolverError(f"non-finite velocity at t = {self.t:.6g} s ({self.n} particles)")
+        if status == ex.DT_COLLAPSE:
+            which = "diffusive" if info[1] else "advective"
+            raise SolverError(
+                f"time step collapsed to {info[0]:.3e} s (floor {self.dt_floor:.3e} s) "
+                f"at t = {self.t:.6g} s: "
+                f"the {which} limit at particle ({info[2]:.2f}, {info[3]:.2f}) m with thickness "
+                f"{info[4]:.3g} m, speed {info[5]:.3g} m/s; "
+                "raise the viscosity or the particle spacing, or set [numerics] min_dt"
+            )
+
     def _follow_supply(self, x, y, grid_last):
         """Move particles emitted during a grid implicit step as the supply they carry moved.
 
@@ -1052,14 +1142,6 @@ class SPHSolver:
         to_x, to_y = transport(op, x, y, np.full(x.size, rad), moved, h_start, h_end)
         f = self.emitter.rng.random(x.size)
         return x + f * (to_x - x), y + f * (to_y - y)
-
-    def _prepare_predicted(self, extra):
-        """Heights at the predicted positions, without adapting ``l`` (kept for the corrector)."""
-        extra = self._build_cells(extra)
-        column_thickness(
-            self.x, self.y, self.volume, self.smoothing, *self._cell_args(), self.thickness
-        )
-        return extra
 
     def stop_reason(self) -> str | None:
         """Why the run can end early, or None.

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .sph import emission as _emission
+
 __all__ = ["Vent", "VentEmitter", "curve_volume"]
 
 
@@ -24,23 +26,15 @@ def curve_volume(times, rates, t0, t1):
     """Exact integral (m3) of a piecewise-linear effusion curve from ``t0`` to ``t1`` (s).
 
     The rate is ``rates`` at ``times`` (s, non-decreasing; a repeated time is a step), linear
-    between them and zero before the first and after the last point; the trapezoid rule on
-    each segment clipped to the interval is exact for it.
+    between them and zero before the first and after the last point
+    (:func:`lavahazard.sph.emission.curve_volume`).
     """
-    times = np.asarray(times, dtype=np.float64)
-    rates = np.asarray(rates, dtype=np.float64)
-    ta, tb = times[:-1], times[1:]
-    a = np.clip(ta, t0, t1)
-    b = np.clip(tb, t0, t1)
-    seg = (b > a) & (tb > ta)  # a repeated time (a step in Q) is a segment of no length
-    if not seg.any():
-        return 0.0
-    ta, tb, a, b = ta[seg], tb[seg], a[seg], b[seg]
-    qa0, qb0 = rates[:-1][seg], rates[1:][seg]
-    span = tb - ta  # fractions of the segment, not slopes: no overflow for tiny segments
-    qa = qa0 + (qb0 - qa0) * ((a - ta) / span)
-    qb = qa0 + (qb0 - qa0) * ((b - ta) / span)
-    return float(0.5 * np.sum((qa + qb) * (b - a)))
+    return float(
+        _emission.curve_volume(
+            np.asarray(times, dtype=np.float64), np.asarray(rates, dtype=np.float64),
+            float(t0), float(t1),
+        )
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -69,6 +63,12 @@ class Vent:
     x2: float | None = None
     y2: float | None = None
 
+    def __post_init__(self):
+        for name in ("times", "rates"):
+            object.__setattr__(
+                self, name, np.ascontiguousarray(getattr(self, name), dtype=np.float64)
+            )
+
     @classmethod
     def constant(cls, x, y, radius, rate, x2=None, y2=None):
         """A vent with a constant effusion rate ``rate`` (m3 s-1) from ``t = 0``."""
@@ -87,23 +87,15 @@ class Vent:
 
     def rate(self, t: float) -> float:
         """Effusion rate (m3 s-1) at time ``t`` (s)."""
-        if t < self.times[0] or t > self.times[-1]:
-            return 0.0
-        if np.isinf(self.times[-1]):
-            return float(self.rates[0])
-        return float(np.interp(t, self.times, self.rates))
+        return float(_emission.rate_at(self.times, self.rates, float(t)))
 
     def volume_between(self, t0: float, t1: float) -> float:
         """Erupted volume (m3) between ``t0`` and ``t1`` (s): the exact integral of ``Q``."""
-        if np.isinf(self.times[-1]):
-            return float(self.rates[0]) * (max(t1, self.times[0]) - max(t0, self.times[0]))
-        return curve_volume(self.times, self.rates, t0, t1)
+        return float(_emission.volume_between(self.times, self.rates, float(t0), float(t1)))
 
     def erupts_after(self, t: float) -> bool:
         """True if the vent still erupts some volume after time ``t`` (s)."""
-        if np.isinf(self.times[-1]):
-            return bool(self.rates[0] > 0.0)
-        return t < self.times[-1] and self.volume_between(t, float(self.times[-1])) > 0.0
+        return bool(_emission.erupts_after(self.times, self.rates, float(t)))
 
     def sample(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
         """``n`` uniform random points in the vent's area (m)."""
@@ -131,6 +123,12 @@ class Vent:
 class VentEmitter:
     """Turns the vents' erupted volume into new particles of volume ``particle_volume``.
 
+    Each vent keeps a queue of candidate points, drawn from the emitter's generator in blocks
+    of :data:`CANDIDATE_BLOCK` particles (``n_candidates`` points each, in the vent's area);
+    the Python :meth:`emit` and the compiled explicit loop (:mod:`lavahazard.sph.explicit`)
+    take their candidates from the same queues, so a seed gives the same placements whichever
+    runs.
+
     Parameters
     ----------
     vents : sequence of Vent
@@ -151,8 +149,55 @@ class VentEmitter:
         self.spacing = float(spacing)
         self.rng = np.random.default_rng(seed)
         self.n_candidates = int(n_candidates)
-        self.backlog = np.zeros(len(self.vents))
-        self.requested = np.zeros(len(self.vents))
+        k = len(self.vents)
+        self.backlog = np.zeros(k)
+        self.requested = np.zeros(k)
+        shape = (k, CANDIDATE_BLOCK, self.n_candidates)
+        self.candidates_x = np.zeros(shape)
+        self.candidates_y = np.zeros(shape)
+        #: each queue holds particles ``candidates_next[k]:candidates_filled[k]``
+        self.candidates_next = np.zeros(k, dtype=np.intp)
+        self.candidates_filled = np.zeros(k, dtype=np.intp)
+
+    def top_up(self, k: int, need: int = 1) -> None:
+        """Make vent ``k``'s queue hold candidates for at least ``need`` particles.
+
+        The unused ones move to the front and new ones, drawn in order, follow them: the
+        points a vent gets are one sequence of its generator, however the queue is refilled.
+        """
+        vent = self.vents[k]
+        first, last = self.candidates_next[k], self.candidates_filled[k]
+        left = last - first
+        size = max(CANDIDATE_BLOCK, need)
+        if size > self.candidates_x.shape[1]:
+            grow = (len(self.vents), size, self.n_candidates)
+            for name in ("candidates_x", "candidates_y"):
+                old = getattr(self, name)
+                new = np.zeros(grow)
+                new[:, : old.shape[1]] = old
+                setattr(self, name, new)
+        cx, cy = self.candidates_x[k], self.candidates_y[k]
+        cx[:left] = cx[first:last].copy()
+        cy[:left] = cy[first:last].copy()
+        for p in range(left, size):
+            cx[p], cy[p] = vent.sample(self.rng, self.n_candidates)
+        self.candidates_next[k] = 0
+        self.candidates_filled[k] = size
+
+    def add_vent(self, vent: Vent) -> None:
+        """Add a vent (with an empty backlog and candidate queue) to a running emitter."""
+        self.vents.append(vent)
+        self.backlog = np.append(self.backlog, 0.0)
+        self.requested = np.append(self.requested, 0.0)
+        for name in ("candidates_x", "candidates_y"):
+            old = getattr(self, name)
+            setattr(self, name, np.concatenate([old, np.zeros((1,) + old.shape[1:])]))
+        self.candidates_next = np.append(self.candidates_next, 0)
+        self.candidates_filled = np.append(self.candidates_filled, 0)
+
+    def geometry(self) -> np.ndarray:
+        """Each vent's bounding box ``x_lo, x_hi, y_lo, y_hi`` (m), shape ``(k, 4)``."""
+        return np.array([v.reach() for v in self.vents], dtype=np.float64).reshape(-1, 4)
 
     def active(self, t: float) -> bool:
         """True while some vent still has volume to give after ``t`` (s)."""
@@ -179,22 +224,28 @@ class VentEmitter:
             x_lo, x_hi, y_lo, y_hi = vent.reach()
             pad = 2.0 * self.spacing
             near = (x > x_lo - pad) & (x < x_hi + pad) & (y > y_lo - pad) & (y < y_hi + pad)
-            px = list(x[near])
-            py = list(y[near])
+            m = int(near.sum())
+            px = np.empty(m + n)
+            py = np.empty(m + n)
+            px[:m] = x[near]
+            py[:m] = y[near]
             for _ in range(n):
-                cx, cy = vent.sample(self.rng, self.n_candidates)
-                if px:
-                    ex = np.asarray(px)
-                    ey = np.asarray(py)
-                    d2 = (cx[:, None] - ex[None, :]) ** 2 + (cy[:, None] - ey[None, :]) ** 2
-                    best = int(np.argmax(d2.min(axis=1)))
-                else:
-                    best = 0
-                px.append(cx[best])
-                py.append(cy[best])
+                if self.candidates_next[k] >= self.candidates_filled[k]:
+                    self.top_up(k)
+                p = self.candidates_next[k]
+                self.candidates_next[k] += 1
+                cx, cy = self.candidates_x[k, p], self.candidates_y[k, p]
+                best = _emission.best_candidate(cx, cy, px, py, m)
+                px[m] = cx[best]
+                py[m] = cy[best]
+                m += 1
                 out_x.append(cx[best])
                 out_y.append(cy[best])
         return np.asarray(out_x, dtype=float), np.asarray(out_y, dtype=float)
+
+
+#: Particles' worth of candidate points a vent's queue is refilled with at a time.
+CANDIDATE_BLOCK = 64
 
 
 def lattice_in_cylinder(x, y, radius, spacing):

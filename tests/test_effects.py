@@ -77,41 +77,69 @@ def test_every_combination_runs_the_stratovolcano(effects):
 
 
 _PROBE = r"""
-import json, sys
+import inspect, json, sys
 import lavahazard as lh
 from lavahazard.physics import thermal, viscosity
-from lavahazard.sph import conduction, deposition, motion
-effects = json.loads(sys.argv[1])
-sc = lh.Scenario.default().with_overrides(["run.duration=120", "run.output_times=[]",
-     "numerics.particle_spacing=10.0", "physics.effects=" + json.dumps(effects)])
+from lavahazard.sph import conduction, deposition, explicit, motion
+effects, integrator = json.loads(sys.argv[1]), sys.argv[2]
+# the implicit step emits 64 particles a step: its first takes the first 64's eruption time
+duration = 120 if integrator != "implicit" else 3000
+sc = lh.Scenario.default().with_overrides([f"run.duration={duration}", "run.output_times=[]",
+     "numerics.particle_spacing=10.0", "physics.effects=" + json.dumps(effects),
+     "numerics.integrator=" + integrator])
 lh.simulate(sc)
 kernels = {"cooling": thermal.cool, "heat_diffusion": conduction._laplacian,
            "temperature_viscosity": viscosity.viscosity_at_temperature,
            "solidification": deposition.deposit_particles, "inertia": motion.inertial_velocity}
-print(json.dumps({k: len(f.signatures) for k, f in kernels.items()}))
+names = list(inspect.signature(explicit.advance.py_func).parameters)
+loops = [dict(zip(names, (str(t) for t in sig))) for sig in explicit.advance.signatures]
+print(json.dumps({"kernels": {k: len(f.signatures) for k, f in kernels.items()}, "loops": loops}))
 """
+
+#: The compiled explicit loop's input of each effect: ``None`` (its type ``none``) switches the
+#: effect's branches out before Numba compiles (``lavahazard.sph.explicit``).
+_EFFECT_INPUT = {
+    "cooling": "temperature", "heat_diffusion": "heat_kappa",
+    "temperature_viscosity": "viscosity_law", "solidification": "deposit", "inertia": "inertia",
+}  # fmt: skip
 
 
 @pytest.mark.parametrize(
     "effects",
     [["viscous"], ["viscous", "cooling"], ["viscous", "bingham", "solidification", "inertia"]],
 )
-def test_effects_that_are_off_are_never_compiled_or_run(effects):
-    """A fresh process: an effect's kernel has a compiled signature only if the scene asked for it."""
+@pytest.mark.parametrize("integrator", ["euler", "implicit"])
+def test_effects_that_are_off_are_never_compiled_or_run(effects, integrator):
+    """A fresh process: an effect's code is compiled only if the scene asked for it.
+
+    The implicit integrator calls the effects' kernels from Python: a kernel has a compiled
+    signature only if its effect is on. The explicit loop calls them from compiled code, one
+    variant per set of effects: the variant that ran has ``none`` for the input of every effect
+    that is off (so its branches were removed before compiling: a ``None`` cannot be typed as
+    the arrays those branches index) and a real type for every effect that is on.
+    """
     out = subprocess.run(
-        [sys.executable, "-c", _PROBE, json.dumps(effects)],
+        [sys.executable, "-c", _PROBE, json.dumps(effects), integrator],
         capture_output=True,
         text=True,
         check=True,
     )
-    compiled = json.loads(out.stdout.strip().splitlines()[-1])
+    probe = json.loads(out.stdout.strip().splitlines()[-1])
+    compiled = probe["kernels"]
     for name, n_signatures in compiled.items():
         if name not in effects:
             assert n_signatures == 0, (name, compiled)
-    # the effects that act at every step did run (solidification compiles at the first freeze)
-    for name in ("cooling", "inertia"):
-        if name in effects:
-            assert compiled[name] > 0, (name, compiled)
+    if integrator == "implicit":
+        # the effects that act at every step did run (solidification compiles at the first freeze)
+        for name in ("cooling", "inertia"):
+            if name in effects:
+                assert compiled[name] > 0, (name, compiled)
+        assert probe["loops"] == []
+        return
+    assert len(probe["loops"]) == 1, probe["loops"]
+    loop = probe["loops"][0]
+    for name, arg in _EFFECT_INPUT.items():
+        assert (loop[arg] == "none") == (name not in effects), (name, loop[arg])
 
 
 def _solidifying_flow(grid=None, vent_y=100.0):

@@ -16,7 +16,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .._jit import JIT_PARALLEL
+from .._jit import JIT, JIT_PARALLEL
 from .kernels import spiky_dw
 from .neighbours import cells_within
 
@@ -69,6 +69,32 @@ def _laplacian(
     return out
 
 
+@nb.njit(**JIT)
+def conduct_steps(
+    x, y, volume, thickness, smoothing, temperature,
+    cell_start, x_min, y_min, cell_size, n_cx, n_cy, dt, diffusivity,
+):  # fmt: skip
+    """Exchange heat between neighbours over ``dt`` (s); returns the new temperatures (K).
+
+    Explicit sub-steps, as many as keep ``kappa h 2 sum_j A_j F_ij <= 0.25``.
+    """
+    n = x.shape[0]
+    lap = np.empty(n)
+    rate = np.empty(n)
+    t = temperature.copy()
+    args = (cell_start, x_min, y_min, cell_size, n_cx, n_cy)
+    _laplacian(x, y, volume, thickness, smoothing, t, *args, lap, rate)
+    r_max = rate.max() if n else 0.0
+    n_sub = max(int(math.ceil(diffusivity * dt * r_max / 0.25)), 1)
+    h = dt / n_sub
+    for k in range(n_sub):
+        if k:
+            _laplacian(x, y, volume, thickness, smoothing, t, *args, lap, rate)
+        for i in range(n):
+            t[i] += h * diffusivity * lap[i]
+    return t
+
+
 def conduct(x, y, volume, thickness, smoothing, temperature, cells, dt, diffusivity):
     """Exchange heat between neighbours over ``dt`` (s); returns the new temperatures (K).
 
@@ -82,16 +108,8 @@ def conduct(x, y, volume, thickness, smoothing, temperature, cells, dt, diffusiv
     diffusivity : float
         ``kappa = k / (rho c_p)`` (m2 s-1).
     """
-    n = x.shape[0]
-    lap = np.empty(n)
-    rate = np.empty(n)
-    t = temperature.copy()
-    args = (cells.cell_start, cells.x_min, cells.y_min, cells.cell_size, cells.n_cx, cells.n_cy)
-    _laplacian(x, y, volume, thickness, smoothing, t, *args, lap, rate)
-    n_sub = max(int(math.ceil(diffusivity * dt * float(rate.max(initial=0.0)) / 0.25)), 1)
-    h = dt / n_sub
-    for k in range(n_sub):
-        if k:
-            _laplacian(x, y, volume, thickness, smoothing, t, *args, lap, rate)
-        t += h * diffusivity * lap
-    return t
+    c = cells
+    return conduct_steps(
+        x, y, volume, thickness, smoothing, temperature,
+        c.cell_start, c.x_min, c.y_min, c.cell_size, c.n_cx, c.n_cy, float(dt), float(diffusivity),
+    )  # fmt: skip

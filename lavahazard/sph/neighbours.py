@@ -93,6 +93,22 @@ def _counting_sort(x, y, x_min, y_min, cell_size, n_cx, n_cy, order, cell_start)
     return order
 
 
+@nb.njit(**JIT)
+def cell_list_arrays(x, y, cell_size):
+    """The arrays of :func:`build_cell_list`: ``order, cell_start, x_min, y_min, n_cx, n_cy``."""
+    n = x.shape[0]
+    if n == 0:
+        return np.empty(0, INT), np.zeros(2, INT), 0.0, 0.0, 1, 1
+    x_min = x.min() - 1e-9 * cell_size
+    y_min = y.min() - 1e-9 * cell_size
+    n_cx = int(math.floor((x.max() - x_min) / cell_size)) + 1
+    n_cy = int(math.floor((y.max() - y_min) / cell_size)) + 1
+    order = np.empty(n, dtype=INT)
+    cell_start = np.empty(n_cx * n_cy + 1, dtype=INT)
+    _counting_sort(x, y, x_min, y_min, cell_size, n_cx, n_cy, order, cell_start)
+    return order, cell_start, x_min, y_min, n_cx, n_cy
+
+
 def build_cell_list(x, y, cell_size):
     """Bin particles into cells of side ``cell_size`` with a counting sort.
 
@@ -107,16 +123,7 @@ def build_cell_list(x, y, cell_size):
     -------
     CellList
     """
-    n = x.shape[0]
-    if n == 0:
-        return CellList(np.empty(0, INT), np.zeros(2, INT), 0.0, 0.0, cell_size, 1, 1)
-    x_min = float(x.min()) - 1e-9 * cell_size
-    y_min = float(y.min()) - 1e-9 * cell_size
-    n_cx = int(math.floor((float(x.max()) - x_min) / cell_size)) + 1
-    n_cy = int(math.floor((float(y.max()) - y_min) / cell_size)) + 1
-    order = np.empty(n, dtype=INT)
-    cell_start = np.empty(n_cx * n_cy + 1, dtype=INT)
-    _counting_sort(x, y, x_min, y_min, cell_size, n_cx, n_cy, order, cell_start)
+    order, cell_start, x_min, y_min, n_cx, n_cy = cell_list_arrays(x, y, float(cell_size))
     return CellList(order, cell_start, x_min, y_min, float(cell_size), n_cx, n_cy)
 
 

@@ -115,3 +115,57 @@ def terrain_gradient(elevation, dx, scheme="central"):
             f"unknown terrain gradient scheme {scheme!r}: use forward, central or sobel"
         )
     return np.ascontiguousarray(gx), np.ascontiguousarray(gy)
+
+
+#: Terrain gradient schemes as the integer modes of :func:`gradient_window`.
+GRADIENT_SCHEMES = {"forward": 0, "central": 1, "sobel": 2}
+
+
+@nb.njit(inline="always", cache=True)
+def _difference(z, r, c, dr, dc, n, pos, scheme, dx):
+    """The scheme's difference of ``z`` at node ``(r, c)`` along ``(dr, dc)``; ``pos`` its index."""
+    if scheme == 0:  # forward; the last node repeats the one before it
+        if pos == n - 1:
+            return (z[r, c] - z[r - dr, c - dc]) / dx
+        return (z[r + dr, c + dc] - z[r, c]) / dx
+    if pos == 0:  # one-sided at the raster's edges (numpy.gradient, edge_order=1)
+        return (z[r + dr, c + dc] - z[r, c]) / dx
+    if pos == n - 1:
+        return (z[r, c] - z[r - dr, c - dc]) / dx
+    return (z[r + dr, c + dc] - z[r - dr, c - dc]) / (2.0 * dx)
+
+
+@nb.njit(**JIT)
+def gradient_window(elevation, dx, scheme, r0, r1, c0, c1, grad_x, grad_y):
+    """Recompute the terrain gradient (1) at the nodes ``[r0, r1) x [c0, c1)`` in place.
+
+    The same values as :func:`terrain_gradient` over the whole raster: after lava freezes
+    into a window of nodes, the solver updates the gradient there and one ring around it.
+    ``scheme`` is a mode of :data:`GRADIENT_SCHEMES`; the Sobel filter (``ndimage.sobel``,
+    ``mode="nearest"``, over ``8 dx``) keeps the one-sided differences normal to the edges.
+    """
+    n_rows, n_cols = elevation.shape
+    for r in range(max(r0, 0), min(r1, n_rows)):
+        for c in range(max(c0, 0), min(c1, n_cols)):
+            if scheme == 2:
+                if c == 0 or c == n_cols - 1:
+                    gx = _difference(elevation, r, c, 0, 1, n_cols, c, 1, dx)
+                else:
+                    gx = 0.0
+                    for dr, w in ((-1, 1.0), (0, 2.0), (1, 1.0)):
+                        rr = min(max(r + dr, 0), n_rows - 1)
+                        gx += w * (elevation[rr, c + 1] - elevation[rr, c - 1])
+                    gx /= 8.0 * dx
+                if r == 0 or r == n_rows - 1:
+                    gy = _difference(elevation, r, c, 1, 0, n_rows, r, 1, dx)
+                else:
+                    gy = 0.0
+                    for dc, w in ((-1, 1.0), (0, 2.0), (1, 1.0)):
+                        cc = min(max(c + dc, 0), n_cols - 1)
+                        gy += w * (elevation[r + 1, cc] - elevation[r - 1, cc])
+                    gy /= 8.0 * dx
+            else:
+                gx = _difference(elevation, r, c, 0, 1, n_cols, c, scheme, dx)
+                gy = _difference(elevation, r, c, 1, 0, n_rows, r, scheme, dx)
+            grad_x[r, c] = gx
+            grad_y[r, c] = gy

@@ -1,7 +1,8 @@
 """The invariants every hard case keeps, checked after every step, and the physical bounds.
 
 A hard case runs its scene through :func:`lavahazard.simulate` inside a :class:`StepWatch`,
-which wraps :meth:`lavahazard.solver.SPHSolver.step` for the length of the run and checks,
+which wraps :meth:`lavahazard.solver.SPHSolver.step` for the length of the run (the solver
+advancing one step at a time, :meth:`~lavahazard.solver.SPHSolver.advance_by_steps`) and checks,
 after every step of every solver built meanwhile:
 
 * **finite**: no NaN or inf in any particle array (positions, volumes, thickness, smoothing
@@ -259,6 +260,7 @@ class StepWatch:
     step_dt: list = field(default_factory=list)
     solver: SPHSolver | None = None
     _original: object = None
+    _original_advance: object = None
 
     def __enter__(self):
         self._original = SPHSolver.step
@@ -277,10 +279,14 @@ class StepWatch:
             return dt
 
         SPHSolver.step = step
+        # the compiled loop takes many steps per call: one at a time, each one checked
+        self._original_advance = SPHSolver.advance
+        SPHSolver.advance = SPHSolver.advance_by_steps
         return self
 
     def __exit__(self, *exc):
         SPHSolver.step = self._original
+        SPHSolver.advance = self._original_advance
         return False
 
     # -- before and after a step ------------------------------------------------------------

@@ -1,0 +1,93 @@
+"""Vents in compiled code: effusion-curve integrals and best-candidate particle placement.
+
+An effusion curve is ``Q`` (m3 s-1) at ``times`` (s), piecewise linear, zero before its first
+and after its last point; a repeated time is a step in ``Q``, and a last time of ``inf`` is a
+constant rate. :class:`lavahazard.vents.Vent` and the compiled explicit loop
+(:mod:`lavahazard.sph.explicit`) both integrate it here, so the volume a run erupts is the
+same whichever integrator runs it.
+
+New particles go to the best of a few random candidate points in the vent (Mitchell's
+best-candidate sampling): the candidate farthest from every existing particle near the
+vent and from the particles already placed this step.
+"""
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .._jit import JIT
+
+
+@nb.njit(**JIT)
+def curve_volume(times, rates, t0, t1):
+    """Exact integral (m3) of a piecewise-linear effusion curve from ``t0`` to ``t1`` (s).
+
+    The trapezoid rule on each segment clipped to the interval is exact for it.
+    """
+    total = 0.0
+    for k in range(times.shape[0] - 1):
+        ta = times[k]
+        tb = times[k + 1]
+        a = min(max(ta, t0), t1)
+        b = min(max(tb, t0), t1)
+        if not (b > a and tb > ta):  # a repeated time (a step in Q) has no length
+            continue
+        span = tb - ta  # fractions of the segment, not slopes: no overflow for tiny segments
+        qa = rates[k] + (rates[k + 1] - rates[k]) * ((a - ta) / span)
+        qb = rates[k] + (rates[k + 1] - rates[k]) * ((b - ta) / span)
+        total += 0.5 * (qa + qb) * (b - a)
+    return total
+
+
+@nb.njit(**JIT)
+def volume_between(times, rates, t0, t1):
+    """Erupted volume (m3) between ``t0`` and ``t1`` (s).
+
+    A constant rate ``rates[0]`` from ``times[0]`` on when ``times[-1]`` is inf.
+    """
+    if math.isinf(times[-1]):
+        return rates[0] * (max(t1, times[0]) - max(t0, times[0]))
+    return curve_volume(times, rates, t0, t1)
+
+
+@nb.njit(**JIT)
+def rate_at(times, rates, t):
+    """Effusion rate (m3 s-1) at time ``t`` (s)."""
+    if t < times[0] or t > times[-1]:
+        return 0.0
+    if math.isinf(times[-1]):
+        return rates[0]
+    return np.interp(t, times, rates)
+
+
+@nb.njit(**JIT)
+def erupts_after(times, rates, t):
+    """True if the curve still gives some volume after time ``t`` (s)."""
+    if math.isinf(times[-1]):
+        return rates[0] > 0.0
+    return t < times[-1] and volume_between(times, rates, t, times[-1]) > 0.0
+
+
+@nb.njit(**JIT)
+def best_candidate(cand_x, cand_y, px, py, n_points):
+    """Index of the candidate farthest from the first ``n_points`` points ``px, py``.
+
+    The first candidate when there are no points.
+    """
+    if n_points == 0:
+        return 0
+    best = 0
+    best_d2 = -1.0
+    for c in range(cand_x.shape[0]):
+        d2_min = np.inf
+        for p in range(n_points):
+            dx = cand_x[c] - px[p]
+            dy = cand_y[c] - py[p]
+            d2 = dx * dx + dy * dy
+            if d2 < d2_min:
+                d2_min = d2
+        if d2_min > best_d2:
+            best_d2 = d2_min
+            best = c
+    return best

@@ -1,0 +1,554 @@
+"""The explicit integrators (Euler, Heun) as one compiled time loop.
+
+:func:`advance` runs whole steps of the SPH solver until a time, without returning to
+Python between them: each step removes the particles that left the raster or reached a
+closed node, rebuilds the cell list, sums the heights, takes the free-surface gradient and
+the rheology's mobility, chooses ``dt = min(C_adv l/(3|u|), C_diff l^2/D)``, applies the
+scene's effects (heat loss, heat exchange, freezing into the terrain), moves the particles
+(Euler, or Heun's predictor-corrector) and emits the particles the vents owe. A step of a
+hundred particles costs a few microseconds here; the same step driven from Python costs a
+few hundred, in the calls between its kernels (``benchmarks/bench_ten_days.py``).
+
+Effects are chosen in Python and frozen into the compiled code: an effect's inputs are
+``None`` when the scene does not ask for it, and Numba removes the branches that test
+them before it compiles, so the kernels of an effect that is off are neither compiled nor
+run (``tests/test_effects.py``).
+
+The loop stops early (with a status, the state consistent at a step boundary) when a
+vent's queue of candidate points (:class:`lavahazard.vents.VentEmitter`) cannot cover the
+next step, when nothing is left to move, or on a solver failure, which Python reports
+(:class:`lavahazard.errors.SolverError`).
+"""
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .._jit import JIT
+from ..physics.thermal import cool
+from ..physics.viscosity import viscosity_at_temperature, yield_strength_at_temperature
+from .conduction import conduct_steps
+from .density import column_thickness
+from .deposition import deposit_particles
+from .emission import best_candidate, erupts_after, rate_at, volume_between
+from .motion import (
+    inertial_velocity,
+    reduced_reynolds,
+    smooth_velocity,
+    step_limits,
+    surface_gradient,
+)
+from .neighbours import cell_list_arrays
+from .terrain_sampling import gradient_window, outside_mask, sample_terrain
+
+# Status of :func:`advance` (``status`` of its result).
+REACHED = 0  #: ``t_end`` reached
+STEP_LIMIT = 1  #: ``max_steps`` steps taken
+STOPPED = 2  #: no lava left to move (none, or all at rest) and no vent erupting
+NEED_CANDIDATES = 3  #: a vent's candidate queue cannot cover the next step (``info[0:2]``)
+NON_FINITE = -1  #: a velocity is not finite
+DT_COLLAPSE = -2  #: the step fell below its floor (``info`` says where)
+
+# Indices of the integer counters ``ic`` and the float counters ``fc`` of :func:`advance`.
+IC_STEPS, IC_PARTICLE_STEPS, IC_ADVECTIVE, IC_DIFFUSIVE, IC_CAPPED, IC_FROZEN = range(6)
+(
+    FC_DT_MIN, FC_DT_MAX, FC_DT_LAST, FC_EMITTED, FC_OUTFLOW, FC_SOLIDIFIED,
+    FC_RE_MAX, FC_RE_T, FC_RE_X, FC_RE_Y, FC_RE_H, FC_RE_SPEED, FC_RE_SHARE_TIME,
+) = range(13)  # fmt: skip
+N_INT_COUNTERS = 6
+N_FLOAT_COUNTERS = 13
+
+# Entries of the numerics array ``nm`` of :func:`advance`.
+(
+    NM_C_ADV, NM_C_DIFF, NM_WAVE_FACTOR, NM_MAX_DT, NM_DT_FLOOR, NM_MIN_SEPARATION,
+    NM_REFERENCE_AREA, NM_VISCOSITY_SMOOTHING, NM_ETA, NM_L_MIN, NM_L_MAX, NM_CELL_MARGIN,
+    NM_CELL_FRACTION, NM_REYNOLDS, NM_VARIABLE_SMOOTHING,
+) = range(15)  # fmt: skip
+N_NUMERICS = 15
+
+# Entries of the cooling array: rho, c_p, T_ambient, emissivity, h_c, k_g/d_g, T_solidus.
+CO_DENSITY, CO_HEAT_CAPACITY, CO_AMBIENT, CO_EMISSIVITY, CO_CONVECTIVE, CO_GROUND, CO_SOLIDUS = (
+    range(7)
+)
+
+
+@nb.njit(**JIT)
+def _rheology(temperature, mu0, tau0, viscosity_law, yield_law):
+    """Viscosity and yield strength: one value each, or per particle from its temperature."""
+    if viscosity_law is None:
+        return mu0, tau0
+    n = temperature.shape[0]
+    mu = viscosity_at_temperature(
+        temperature, int(viscosity_law[0]), viscosity_law[1], viscosity_law[2], viscosity_law[3],
+        viscosity_law[4], viscosity_law[5], viscosity_law[6], np.empty(n),
+    )  # fmt: skip
+    if yield_law is None:
+        return mu, tau0
+    tau = yield_strength_at_temperature(
+        temperature, yield_law[0], yield_law[1], yield_law[2], yield_law[3], np.empty(n)
+    )
+    return mu, tau
+
+
+@nb.njit(**JIT)
+def _surface(
+    x, y, volume, thickness, smoothing, temperature, cells,
+    elevation, grad_x, grad_y, tx0, ty0, tdx,
+    well_balanced, correct, adjoint, rheology, density, gravity, mu0, tau0,
+    viscosity_law, yield_law, nm,
+):  # fmt: skip
+    """Free-surface gradient, mobility and separation push at the particles (cells current)."""
+    n = x.shape[0]
+    order, cell_start, x_min, y_min, cell_size, n_cx, n_cy = cells
+    tz, tgx, tgy = sample_terrain(
+        x, y, elevation, grad_x, grad_y, tx0, ty0, tdx, np.empty(n), np.empty(n), np.empty(n)
+    )
+    gx, gy, mob = np.empty(n), np.empty(n), np.empty(n)
+    px, py = np.empty(n), np.empty(n)
+    mu, tau = _rheology(temperature, mu0, tau0, viscosity_law, yield_law)
+    surface_gradient(
+        x, y, volume, thickness, smoothing, tz, tgx, tgy,
+        cell_start, x_min, y_min, cell_size, n_cx, n_cy,
+        well_balanced, correct, adjoint, gx, gy,
+        rheology, density, gravity, mu, tau, mob,
+        nm[NM_MIN_SEPARATION], nm[NM_REFERENCE_AREA], px, py,
+    )  # fmt: skip
+    return gx, gy, mob, px, py
+
+
+@nb.njit(**JIT)
+def _deposit(x, y, volume, smoothing, elevation, grad_x, grad_y, deposit, tx0, ty0, tdx, scheme):
+    """Freeze particles into the terrain: deposit, elevation and its gradient around them."""
+    n_rows, n_cols = deposit.shape
+    # the nodes the deposit can touch (deposit_particles' windows), copied before it adds
+    r_lo, r_hi, c_lo, c_hi = n_rows, 0, n_cols, 0
+    for j in range(x.shape[0]):
+        l = smoothing[j]
+        c_lo = min(c_lo, max(int(np.floor((x[j] - l - tx0) / tdx)), 0))
+        c_hi = max(c_hi, min(int(np.ceil((x[j] + l - tx0) / tdx)) + 1, n_cols))
+        r_lo = min(r_lo, max(int(np.floor((y[j] - l - ty0) / tdx)), 0))
+        r_hi = max(r_hi, min(int(np.ceil((y[j] + l - ty0) / tdx)) + 1, n_rows))
+    # a particle whose kernel reaches no node gives its volume to the nearest one
+    r_lo, c_lo = max(min(r_lo, n_rows - 1), 0), max(min(c_lo, n_cols - 1), 0)
+    r_hi, c_hi = min(max(r_hi, r_lo + 1), n_rows), min(max(c_hi, c_lo + 1), n_cols)
+    for j in range(x.shape[0]):
+        cc = min(max(int(round((x[j] - tx0) / tdx)), 0), n_cols - 1)
+        rr = min(max(int(round((y[j] - ty0) / tdx)), 0), n_rows - 1)
+        r_lo, r_hi = min(r_lo, rr), max(r_hi, rr + 1)
+        c_lo, c_hi = min(c_lo, cc), max(c_hi, cc + 1)
+    before = deposit[r_lo:r_hi, c_lo:c_hi].copy()
+    win = deposit_particles(x, y, volume, smoothing, tx0, ty0, tdx, deposit)
+    for r in range(win[0], win[1]):
+        for c in range(win[2], win[3]):
+            elevation[r, c] += deposit[r, c] - before[r - r_lo, c - c_lo]
+    # the gradient changes at the deposit's nodes and one ring around them
+    gradient_window(
+        elevation, tdx, scheme, win[0] - 1, win[1] + 1, win[2] - 1, win[3] + 1, grad_x, grad_y
+    )
+
+
+@nb.njit(**JIT)
+def _prepare(
+    x, y, volume, thickness, smoothing, ux, uy, temperature, closed, tx0, ty0, tdx, fc, nm,
+    adapt,
+):  # fmt: skip
+    """Remove the particles off the raster, rebuild the cells, sum the heights.
+
+    The particle arrays come back in cell order; ``adapt`` lets the smoothing lengths follow
+    the new heights (each may grow by the cell margin of the largest).
+    """
+    temp = temperature
+    n = x.shape[0]
+    out = outside_mask(x, y, closed, tx0, ty0, tdx, np.empty(n, dtype=np.bool_))
+    if out.any():
+        fc[FC_OUTFLOW] += volume[out].sum()
+        keep = ~out
+        x, y, volume, thickness = x[keep], y[keep], volume[keep], thickness[keep]
+        smoothing, ux, uy = smoothing[keep], ux[keep], uy[keep]
+        if temperature is not None:
+            temp = temp[keep]
+    n = x.shape[0]
+    l_top = smoothing.max() if n else 0.0
+    cell_size = nm[NM_CELL_FRACTION] * l_top
+    order, cell_start, x_min, y_min, n_cx, n_cy = cell_list_arrays(x, y, cell_size)
+    x, y, volume, thickness = x[order], y[order], volume[order], thickness[order]
+    smoothing, ux, uy = smoothing[order], ux[order], uy[order]
+    if temperature is not None:
+        temp = temp[order]
+    cells = (order, cell_start, x_min, y_min, cell_size, n_cx, n_cy)
+    if n:
+        if adapt:
+            column_thickness(
+                x, y, volume, smoothing, cell_start, x_min, y_min, cell_size, n_cx, n_cy,
+                thickness, nm[NM_VARIABLE_SMOOTHING] > 0.0, nm[NM_ETA], nm[NM_L_MIN],
+                min(nm[NM_L_MAX], (1.0 + nm[NM_CELL_MARGIN]) * l_top),
+            )  # fmt: skip
+        else:
+            column_thickness(
+                x, y, volume, smoothing, cell_start, x_min, y_min, cell_size, n_cx, n_cy,
+                thickness,
+            )  # fmt: skip
+    return x, y, volume, thickness, smoothing, ux, uy, temp, cells
+
+
+@nb.njit(**JIT)
+def _max_rate(vent_times, vent_rates, vent_offsets, t):
+    q = 0.0
+    for k in range(vent_offsets.shape[0] - 1):
+        a, b = vent_offsets[k], vent_offsets[k + 1]
+        q = max(q, rate_at(vent_times[a:b], vent_rates[a:b], t))
+    return q
+
+
+@nb.njit(**JIT)
+def vents_active(vent_times, vent_rates, vent_offsets, t):
+    """True while some vent still has volume to give after ``t`` (s)."""
+    for k in range(vent_offsets.shape[0] - 1):
+        a, b = vent_offsets[k], vent_offsets[k + 1]
+        if erupts_after(vent_times[a:b], vent_rates[a:b], t):
+            return True
+    return False
+
+
+@nb.njit(**JIT)
+def _emit(
+    t0, t1, x, y, vent_times, vent_rates, vent_offsets, vent_geometry, backlog, requested,
+    cand_x, cand_y, cand_next, particle_volume, pad,
+):  # fmt: skip
+    """Positions of the particles the vents owe between ``t0`` and ``t1`` (s).
+
+    As :meth:`lavahazard.vents.VentEmitter.emit`, from the same candidate queues.
+    """
+    new_x = []
+    new_y = []
+    for k in range(vent_offsets.shape[0] - 1):
+        a, b = vent_offsets[k], vent_offsets[k + 1]
+        dv = volume_between(vent_times[a:b], vent_rates[a:b], t0, t1)
+        requested[k] += dv
+        backlog[k] += dv
+        n = int(math.floor(backlog[k] / particle_volume * (1.0 + 1e-12)))
+        if n == 0:
+            continue
+        backlog[k] = max(backlog[k] - n * particle_volume, 0.0)
+        x_lo, x_hi = vent_geometry[k, 0], vent_geometry[k, 1]
+        y_lo, y_hi = vent_geometry[k, 2], vent_geometry[k, 3]
+        near = (x > x_lo - pad) & (x < x_hi + pad) & (y > y_lo - pad) & (y < y_hi + pad)
+        m = int(near.sum())
+        px = np.empty(m + n)
+        py = np.empty(m + n)
+        px[:m] = x[near]
+        py[:m] = y[near]
+        for _ in range(n):
+            p = cand_next[k]
+            cand_next[k] += 1
+            best = best_candidate(cand_x[k, p], cand_y[k, p], px, py, m)
+            px[m] = cand_x[k, p, best]
+            py[m] = cand_y[k, p, best]
+            m += 1
+            new_x.append(cand_x[k, p, best])
+            new_y.append(cand_y[k, p, best])
+    out_x = np.empty(len(new_x))
+    out_y = np.empty(len(new_y))
+    for i in range(len(new_x)):
+        out_x[i] = new_x[i]
+        out_y[i] = new_y[i]
+    return out_x, out_y
+
+
+@nb.njit(**JIT)
+def _candidates_short(
+    t, dt_bound, vent_times, vent_rates, vent_offsets, backlog, cand_next, cand_filled,
+    particle_volume, info,
+):  # fmt: skip
+    """True (and the vent and the particles it needs in ``info``) if a queue is too short."""
+    for k in range(vent_offsets.shape[0] - 1):
+        a, b = vent_offsets[k], vent_offsets[k + 1]
+        dv = volume_between(vent_times[a:b], vent_rates[a:b], t, t + dt_bound)
+        due = int(math.floor((backlog[k] + dv) / particle_volume * (1.0 + 1e-12)))
+        if due > cand_filled[k] - cand_next[k]:
+            info[0] = k
+            info[1] = due
+            return True
+    return False
+
+
+@nb.njit(**JIT)
+def advance(
+    x, y, volume, thickness, smoothing, ux, uy, temperature,
+    cell_start, x_min, y_min, cell_size, n_cx, n_cy, at_rest,
+    elevation, grad_x, grad_y, closed, deposit, tx0, ty0, tdx, scheme,
+    vent_times, vent_rates, vent_offsets, vent_geometry, backlog, requested,
+    cand_x, cand_y, cand_next, cand_filled,
+    particle_volume, emit_pad, h_ref, l0, eruption_temperature,
+    nm, well_balanced, correct, adjoint, heun,
+    rheology, density, gravity, mu0, tau0,
+    viscosity_law, yield_law, cooling, heat_kappa, inertia,
+    t, t_end, tol, min_cap, max_steps, ic, fc, info,
+):  # fmt: skip
+    """Explicit steps from ``t`` until ``t_end`` (s), ``max_steps`` of them at most.
+
+    The particle arrays must be in the cell order of a prepared state (heights current); they
+    come back the same way. ``elevation``, ``grad_x``, ``grad_y``, ``deposit``, the vents'
+    ``backlog``/``requested``, the queues' ``cand_next`` and the counters ``ic``/``fc`` are
+    updated in place.
+
+    Parameters
+    ----------
+    x, y, volume, thickness, smoothing, ux, uy : ndarray of float, shape (n,)
+        The particles (m, m, m3, m, m, m s-1, m s-1).
+    cell_start, x_min, y_min, cell_size, n_cx, n_cy
+        Their cell list (:class:`lavahazard.sph.neighbours.CellList`).
+    at_rest : bool
+        Whether all the lava was at rest after the last step.
+    temperature : ndarray of float, shape (n,), or None
+        Temperatures (K) with ``cooling``; None switches every heat law out.
+    elevation, grad_x, grad_y : ndarray of float, shape (n_rows, n_cols)
+        Terrain (m) and its gradient (1) at nodes; ``closed`` (bool) the nodata nodes.
+    deposit : ndarray of float, shape (n_rows, n_cols), or None
+        Solidified lava (m) with ``solidification``.
+    tx0, ty0, tdx : float
+        Raster origin and spacing (m); ``scheme`` its gradient's mode
+        (:data:`lavahazard.sph.terrain_sampling.GRADIENT_SCHEMES`).
+    vent_times, vent_rates, vent_offsets
+        The vents' effusion curves, concatenated; vent ``k`` is ``offsets[k]:offsets[k+1]``.
+    vent_geometry : ndarray of float, shape (k, 4)
+        Each vent's bounding box ``x_lo, x_hi, y_lo, y_hi`` (m).
+    backlog, requested : ndarray of float, shape (k,)
+        What each vent owes and has erupted (m3).
+    cand_x, cand_y, cand_next, cand_filled
+        The vents' candidate queues (:class:`lavahazard.vents.VentEmitter`).
+    particle_volume, emit_pad, h_ref, l0, eruption_temperature : float
+        New particles: volume (m3), the reach (m) around a vent of the particles they keep
+        away from, initial thickness and smoothing length (m), temperature (K).
+    nm : ndarray of float, shape (N_NUMERICS,)
+        Numerics (the ``NM_*`` entries; ``NM_VARIABLE_SMOOTHING`` 1 or 0).
+    well_balanced, correct, adjoint, heun : bool
+        Surface gradient options (:func:`lavahazard.sph.motion.surface_gradient`), Heun's
+        predictor-corrector instead of Euler.
+    rheology, density, gravity, mu0, tau0
+        Rheology mode, lava density (kg m-3), gravity (m s-2), viscosity and yield strength
+        (Pa s, Pa; one-element arrays).
+    viscosity_law : ndarray of float, shape (7,), or None
+        With ``temperature_viscosity``: law, ``mu_v``, ``T_v``, ``b``, VFT ``A``, ``B``, ``C``.
+    yield_law : ndarray of float, shape (4,), or None
+        With ``temperature_viscosity`` and ``bingham``: ``tau_0``, ``T_v``, ``B_y``, ``C_y``.
+    cooling : ndarray of float, shape (7,)
+        Heat-loss constants (the ``CO_*`` entries); read only with a temperature.
+    heat_kappa : float or None
+        Thermal diffusivity (m2 s-1) with ``heat_diffusion``.
+    inertia : float or None
+        Anything but None switches the ``inertia`` effect on.
+    t, t_end, tol, min_cap : float
+        Start, end (s), the tolerance within which ``t_end`` counts as reached, and the
+        shortest step the end may cap (s).
+    max_steps : int
+    ic, fc : ndarray
+        Counters (``IC_*``, ``FC_*``).
+    info : ndarray of float, shape (8,)
+        Written on an early stop: the queue that ran short, or where the solver failed.
+
+    Returns
+    -------
+    tuple
+        ``x, y, volume, thickness, smoothing, ux, uy, temperature, cells, t, status, at_rest``
+        with ``cells = (order, cell_start, x_min, y_min, cell_size, n_cx, n_cy)``.
+    """
+    cells = (np.arange(x.shape[0]), cell_start, x_min, y_min, cell_size, n_cx, n_cy)
+    temp = temperature
+    status = REACHED
+    taken = 0
+    while t < t_end - tol:
+        if taken >= max_steps:
+            status = STEP_LIMIT
+            break
+        cap = max(t_end - t, min_cap)
+        q = _max_rate(vent_times, vent_rates, vent_offsets, t)
+        cap_e = min(cap, particle_volume / q if q > 0.0 else np.inf)
+        if _candidates_short(
+            t, cap_e, vent_times, vent_rates, vent_offsets, backlog, cand_next, cand_filled,
+            particle_volume, info,
+        ):  # fmt: skip
+            status = NEED_CANDIDATES
+            break
+        dt = cap_e
+        n = x.shape[0]
+        if n:
+            gx, gy, mob, px, py = _surface(
+                x, y, volume, thickness, smoothing, temp, cells,
+                elevation, grad_x, grad_y, tx0, ty0, tdx, well_balanced, correct, adjoint,
+                rheology, density, gravity, mu0, tau0, viscosity_law, yield_law, nm,
+            )  # fmt: skip
+            vx = -mob * gx
+            vy = -mob * gy
+            if nm[NM_VISCOSITY_SMOOTHING] > 0.0:
+                _, cell_start, x_min, y_min, cell_size, n_cx, n_cy = cells
+                vx, vy = smooth_velocity(
+                    x, y, volume, thickness, smoothing, vx, vy,
+                    cell_start, x_min, y_min, cell_size, n_cx, n_cy,
+                    nm[NM_VISCOSITY_SMOOTHING], np.empty(n), np.empty(n),
+                )  # fmt: skip
+            if not (np.all(np.isfinite(vx)) and np.all(np.isfinite(vy))):
+                status = NON_FINITE
+                info[0] = n
+                break
+            # the step: the advective and diffusive limits, the vents' and the caller's caps
+            wave = 0.0
+            sx, sy = vx, vy
+            if inertia is not None:
+                wave = gravity
+                sx = np.maximum(np.abs(vx), np.abs(ux))
+                sy = np.maximum(np.abs(vy), np.abs(uy))
+            adv, dif, i_adv, i_dif = step_limits(
+                smoothing, thickness, sx, sy, mob, wave, nm[NM_WAVE_FACTOR]
+            )
+            dt_adv = nm[NM_C_ADV] * adv
+            dt_dif = nm[NM_C_DIFF] * dif
+            dt = min(dt_adv, dt_dif)
+            if dt < nm[NM_DT_FLOOR] and dt < cap_e:
+                i = i_dif if dt_dif <= dt_adv else i_adv
+                status = DT_COLLAPSE
+                info[0] = dt
+                info[1] = 1.0 if dt_dif <= dt_adv else 0.0
+                info[2] = x[i]
+                info[3] = y[i]
+                info[4] = thickness[i]
+                info[5] = math.sqrt(sx[i] * sx[i] + sy[i] * sy[i])
+                break
+            dt_cap = min(cap_e, nm[NM_MAX_DT])
+            if not math.isfinite(dt):
+                dt = dt_cap
+            if dt >= dt_cap:
+                dt = dt_cap
+                ic[IC_CAPPED] += 1
+            elif dt_dif <= dt_adv:
+                ic[IC_DIFFUSIVE] += 1
+            else:
+                ic[IC_ADVECTIVE] += 1
+            if inertia is None:
+                # the lubrication law's range (the advisory of the solver)
+                re, i, share = reduced_reynolds(
+                    vx, vy, mob, smoothing, volume, gravity, nm[NM_REYNOLDS]
+                )
+                if i >= 0 and re > fc[FC_RE_MAX]:
+                    fc[FC_RE_MAX] = re
+                    fc[FC_RE_T] = t
+                    fc[FC_RE_X] = x[i]
+                    fc[FC_RE_Y] = y[i]
+                    fc[FC_RE_H] = thickness[i]
+                    fc[FC_RE_SPEED] = math.sqrt(vx[i] * vx[i] + vy[i] * vy[i])
+                fc[FC_RE_SHARE_TIME] += share * dt
+            else:
+                vx, vy = inertial_velocity(gx, gy, mob, ux, uy, dt, gravity, np.empty(n),
+                                           np.empty(n))  # fmt: skip
+            at_rest = rheology == 1 and not np.any(mob > 0.0)
+            if temperature is not None:
+                if heat_kappa is not None:
+                    _, cell_start, x_min, y_min, cell_size, n_cx, n_cy = cells
+                    temp = conduct_steps(
+                        x, y, volume, thickness, smoothing, temp,
+                        cell_start, x_min, y_min, cell_size, n_cx, n_cy, dt, heat_kappa,
+                    )  # fmt: skip
+                cool(
+                    thickness, temp, dt, cooling[CO_DENSITY], cooling[CO_HEAT_CAPACITY],
+                    cooling[CO_AMBIENT], cooling[CO_EMISSIVITY], cooling[CO_CONVECTIVE],
+                    cooling[CO_GROUND], temp,
+                )  # fmt: skip
+            if deposit is not None:
+                frozen = np.zeros(n, dtype=np.bool_)
+                if temperature is not None:
+                    frozen |= temp < cooling[CO_SOLIDUS]
+                if rheology == 1:
+                    frozen |= mob <= 0.0
+                if frozen.any():
+                    _deposit(
+                        x[frozen], y[frozen], volume[frozen], smoothing[frozen],
+                        elevation, grad_x, grad_y, deposit, tx0, ty0, tdx, scheme,
+                    )  # fmt: skip
+                    fc[FC_SOLIDIFIED] += volume[frozen].sum()
+                    ic[IC_FROZEN] += int(frozen.sum())
+                    keep = ~frozen
+                    x, y, volume, thickness = x[keep], y[keep], volume[keep], thickness[keep]
+                    smoothing, ux, uy = smoothing[keep], ux[keep], uy[keep]
+                    vx, vy, mob, px, py = vx[keep], vy[keep], mob[keep], px[keep], py[keep]
+                    if temperature is not None:
+                        temp = temp[keep]
+                    n = x.shape[0]
+            ic[IC_STEPS] += 1
+            ic[IC_PARTICLE_STEPS] += n
+            fc[FC_DT_MIN] = min(fc[FC_DT_MIN], dt)
+            fc[FC_DT_MAX] = max(fc[FC_DT_MAX], dt)
+            fc[FC_DT_LAST] = dt
+            if n and heun and inertia is None:
+                x0, y0, u0x, u0y = x, y, vx, vy
+                x = x0 + dt * u0x
+                y = y0 + dt * u0y
+                # heights at the predicted positions, the smoothing lengths kept
+                l_top = smoothing.max()
+                cs = nm[NM_CELL_FRACTION] * l_top
+                order, cell_start, x_min, y_min, n_cx, n_cy = cell_list_arrays(x, y, cs)
+                x, y, volume, thickness = x[order], y[order], volume[order], thickness[order]
+                smoothing = smoothing[order]
+                x0, y0, u0x, u0y = x0[order], y0[order], u0x[order], u0y[order]
+                px, py = px[order], py[order]
+                if temperature is not None:
+                    temp = temp[order]
+                cells = (order, cell_start, x_min, y_min, cs, n_cx, n_cy)
+                column_thickness(
+                    x, y, volume, smoothing, cell_start, x_min, y_min, cs, n_cx, n_cy, thickness
+                )
+                g1x, g1y, mob1, _, _ = _surface(
+                    x, y, volume, thickness, smoothing, temp, cells,
+                    elevation, grad_x, grad_y, tx0, ty0, tdx, well_balanced, correct, adjoint,
+                    rheology, density, gravity, mu0, tau0, viscosity_law, yield_law, nm,
+                )  # fmt: skip
+                u1x = -mob1 * g1x
+                u1y = -mob1 * g1y
+                if nm[NM_VISCOSITY_SMOOTHING] > 0.0:
+                    u1x, u1y = smooth_velocity(
+                        x, y, volume, thickness, smoothing, u1x, u1y,
+                        cell_start, x_min, y_min, cs, n_cx, n_cy,
+                        nm[NM_VISCOSITY_SMOOTHING], np.empty(n), np.empty(n),
+                    )  # fmt: skip
+                ux = 0.5 * (u0x + u1x)
+                uy = 0.5 * (u0y + u1y)
+                x = x0 + dt * ux
+                y = y0 + dt * uy
+            elif n:
+                ux, uy = vx, vy
+                x = x + dt * vx
+                y = y + dt * vy
+            if nm[NM_MIN_SEPARATION] > 0.0 and n:
+                x = x + px
+                y = y + py
+        else:
+            ic[IC_STEPS] += 1
+        ex, ey = _emit(
+            t, t + dt, x, y, vent_times, vent_rates, vent_offsets, vent_geometry, backlog,
+            requested, cand_x, cand_y, cand_next, particle_volume, emit_pad,
+        )  # fmt: skip
+        k = ex.shape[0]
+        if k:
+            x = np.concatenate((x, ex))
+            y = np.concatenate((y, ey))
+            volume = np.concatenate((volume, np.full(k, particle_volume)))
+            thickness = np.concatenate((thickness, np.full(k, h_ref)))
+            smoothing = np.concatenate((smoothing, np.full(k, l0)))
+            ux = np.concatenate((ux, np.zeros(k)))
+            uy = np.concatenate((uy, np.zeros(k)))
+            if temperature is not None:
+                temp = np.concatenate((temp, np.full(k, eruption_temperature)))
+            fc[FC_EMITTED] += k * particle_volume
+            at_rest = False
+        t += dt
+        taken += 1
+        x, y, volume, thickness, smoothing, ux, uy, temp, cells = _prepare(
+            x, y, volume, thickness, smoothing, ux, uy, temp, closed, tx0, ty0, tdx,
+            fc, nm, True,
+        )  # fmt: skip
+        if (x.shape[0] == 0 or at_rest) and not vents_active(
+            vent_times, vent_rates, vent_offsets, t
+        ):
+            status = STOPPED
+            break
+    return x, y, volume, thickness, smoothing, ux, uy, temp, cells, t, status, at_rest
