@@ -69,6 +69,7 @@ _LAVA_KEYWORDS = (
     "ambient_temperature", "solidus_temperature", "emissivity", "heat_capacity",
     "convective_coefficient", "ground_conductivity", "ground_layer", "thermal_conductivity",
     "viscosity_law", "viscosity_b", "vft_a", "vft_b", "vft_c", "yield_b", "yield_c",
+    "crust_cover", "crust_cover_decay",
 )  # fmt: skip
 
 #: Landlab's own wording for a field Landlab components already share (its
@@ -111,9 +112,9 @@ class LavaFlowSPH(Component):
         (and NaN elevations) are nodata, where lava leaves the domain.
     effects : sequence of str, optional
         Physical effects, as the scenario's ``[physics] effects``: ``"viscous"`` (always on),
-        ``"bingham"``, ``"cooling"`` (makes ``lava__temperature``), ``"heat_diffusion"``,
-        ``"temperature_viscosity"``, ``"solidification"`` (frozen lava is added to
-        ``topographic__elevation`` and to ``lava__deposit_thickness``), ``"inertia"``.
+        ``"bingham"``, ``"cooling"`` (makes ``lava__temperature``), ``"crust"``,
+        ``"heat_diffusion"``, ``"temperature_viscosity"``, ``"solidification"`` (frozen lava is
+        added to ``topographic__elevation`` and to ``lava__deposit_thickness``), ``"inertia"``.
     density : float, optional
         Lava density ``rho`` (kg m-3).
     viscosity : float, optional
@@ -143,6 +144,9 @@ class LavaFlowSPH(Component):
         Vogel-Fulcher-Tammann constants (log10 Pa s, K, K).
     yield_b, yield_c : float, optional
         Rise of the yield strength with cooling (Pa, K-1).
+    crust_cover, crust_cover_decay : float, optional
+        Crust cover of a still surface (1) and its opening with speed (s m-1), effect
+        ``"crust"``.
     thickness_threshold : float, optional
         Thickness (m) at which a node counts as reached (``lava__arrival_time``).
     seed : int, optional
@@ -285,6 +289,8 @@ class LavaFlowSPH(Component):
         vft_c=530.0,
         yield_b=0.01,
         yield_c=0.08,
+        crust_cover=0.9,
+        crust_cover_decay=0.16,
         thickness_threshold=0.1,
         seed=0,
         particle_spacing=None,
@@ -578,7 +584,7 @@ class LavaFlowSPH(Component):
         # The solver has no public "add particles" yet: use its own append, then make the
         # state consistent (cell list, heights) as a step would.
         s = self._solver
-        s._add(px, py, pv)
+        s._add(px, py, pv, s.t)
         s.initial_volume += volume
         s.emitted_volume += volume
         s.at_rest = False  # new lava may move

@@ -13,6 +13,8 @@ effect                     what runs                                kernels (com
                            motion kernel
 ``cooling``                per-particle temperature, surface        ``physics.thermal.cool``
                            heat loss
+``crust``                  the surface is a crust (FLOWGO): the     ``physics.crust``
+                           core loses heat through it
 ``heat_diffusion``         SPH conduction between neighbours        ``sph.conduction``
 ``temperature_viscosity``  viscosity / yield strength from          ``physics.viscosity``
                            temperature
@@ -43,11 +45,12 @@ class Effects:
 
     Attributes
     ----------
-    bingham, cooling, heat_diffusion, temperature_viscosity, solidification, inertia : bool
+    bingham, cooling, crust, heat_diffusion, temperature_viscosity, solidification, inertia : bool
     """
 
     bingham: bool = False
     cooling: bool = False
+    crust: bool = False
     heat_diffusion: bool = False
     temperature_viscosity: bool = False
     solidification: bool = False

@@ -70,6 +70,7 @@ KNOWN_EFFECTS: frozenset[str] = frozenset(
         "viscous",
         "bingham",
         "cooling",
+        "crust",
         "heat_diffusion",
         "temperature_viscosity",
         "solidification",
@@ -79,6 +80,7 @@ KNOWN_EFFECTS: frozenset[str] = frozenset(
 
 #: Effects that need another one: effect -> (required effects, any of which will do).
 EFFECT_REQUIRES: dict[str, tuple[str, ...]] = {
+    "crust": ("cooling",),
     "heat_diffusion": ("cooling",),
     "temperature_viscosity": ("cooling",),
     "solidification": ("cooling", "bingham"),
@@ -423,6 +425,24 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
         "yield_c": Key(
             "float", default=0.08, unit="K-1", lo=0.0, hi=1.0, doc="Rate of the yield-strength law."
+        ),
+        "crust_cover": Key(
+            "float",
+            default=0.9,
+            lo=0.0,
+            hi=1.0,
+            doc="Crust cover of a still surface, f_c in f = f_c exp(-crust_cover_decay |u|) "
+            "(effect `crust`; Harris & Rowland 2001: 0.9 for a poorly insulated basalt channel, "
+            "1 for a heavily crusted one).",
+        ),
+        "crust_cover_decay": Key(
+            "float",
+            default=0.16,
+            unit="s m-1",
+            lo=0.0,
+            hi=100.0,
+            doc="How fast the crust cover opens with the flow's speed (effect `crust`; Harris & "
+            "Rowland 2001: 0.16 poorly insulated, 0.00756 heavily crusted).",
         ),
     },
     "vents": {
@@ -810,6 +830,8 @@ class LavaSection:
         VFT constants (log10 Pa s, K, K).
     yield_b, yield_c : float
         Yield-strength law constants (Pa, K-1).
+    crust_cover, crust_cover_decay : float
+        Crust cover ``f_c`` (1) and its opening with speed ``a`` (s m-1), effect ``crust``.
 
     See ``docs/physics.md`` for the laws and their references.
     """
@@ -833,6 +855,8 @@ class LavaSection:
     vft_c: float = 530.0
     yield_b: float = 0.01
     yield_c: float = 0.08
+    crust_cover: float = 0.9
+    crust_cover_decay: float = 0.16
 
 
 @dataclass(frozen=True)

@@ -71,6 +71,9 @@ class LavaProperties:
         VFT constants (log10 Pa s, K, K).
     yield_b, yield_c : float
         Yield-strength rise with cooling (Pa, K-1).
+    crust_cover, crust_cover_decay : float
+        Crust cover ``f_c`` (1) and its opening with speed ``a`` (s m-1), effect ``crust``
+        (:mod:`lavahazard.physics.crust`).
     """
 
     density: float = 2500.0
@@ -93,6 +96,8 @@ class LavaProperties:
     vft_c: float = 530.0
     yield_b: float = 0.01
     yield_c: float = 0.08
+    crust_cover: float = 0.9
+    crust_cover_decay: float = 0.16
 
     def diffusivity(self, thickness: float) -> float:
         """Newtonian lubrication diffusivity ``D = rho g h^3 / (3 mu)`` (m2 s-1)."""
@@ -273,7 +278,8 @@ class SPHSolver:
         self.numerics = numerics
         self.effects = effects if effects is not None else Effects()
         fx = self.effects
-        self._fields = _BASE_FIELDS + (("temperature",) if fx.cooling else ())
+        heat = (("temperature",) if fx.cooling else ()) + (("born",) if fx.crust else ())
+        self._fields = _BASE_FIELDS + heat
         self.grad_x, self.grad_y = terrain_gradient(
             terrain.elevation, terrain.dx, numerics.terrain_gradient
         )
@@ -334,7 +340,8 @@ class SPHSolver:
         )
         return abs(rest) / self.emitted_volume
 
-    def _add(self, px, py, pv):
+    def _add(self, px, py, pv, born=0.0):
+        """Append particles at rest at the eruption temperature, surfaces born at ``born`` (s)."""
         k = px.shape[0]
         if k == 0:
             return
@@ -343,6 +350,7 @@ class SPHSolver:
             "thickness": np.full(k, self.numerics.particle_thickness),
             "smoothing": np.full(k, self.l0), "ux": np.zeros(k), "uy": np.zeros(k),
             "temperature": np.full(k, self.lava.eruption_temperature),
+            "born": np.full(k, float(born)),
         }  # fmt: skip
         for name in self._fields:
             setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
@@ -814,8 +822,11 @@ class SPHSolver:
         return near
 
     # -- effects ---------------------------------------------------------------------------
-    def _heat(self, dt):
-        """Heat exchange between neighbours, then surface and basal losses, over ``dt``."""
+    def _heat(self, dt, ux, uy):
+        """Heat exchange between neighbours, then surface and basal losses, over ``dt``.
+
+        ``ux, uy`` (m s-1) is the step's velocity, which opens the crust (effect ``crust``).
+        """
         fx, lava = self.effects, self.lava
         if fx.heat_diffusion:
             from .sph.conduction import conduct
@@ -835,13 +846,18 @@ class SPHSolver:
         from .physics.thermal import cool
 
         # the grid implicit step leaves the thickness at its end (see _implicit_grid)
-        cool(
+        args = (
             self.__dict__.pop("_cooling_thickness", self.thickness), self.temperature, dt,
             lava.density, lava.heat_capacity, lava.ambient_temperature,
             lava.emissivity, lava.convective_coefficient,
             lava.ground_conductivity / lava.ground_layer,
             self.temperature,
         )  # fmt: skip
+        if fx.crust:
+            crust = np.array([lava.crust_cover, lava.crust_cover_decay])
+            cool(*args, self.t - self.born, np.hypot(ux, uy), crust)
+        else:
+            cool(*args)
 
     def _freeze(self, mob, extra):
         """Freeze particles into terrain.
@@ -935,7 +951,7 @@ class SPHSolver:
                 )  # fmt: skip
             self.at_rest = fx.bingham and not np.any(mob > 0.0)
             if fx.cooling:
-                self._heat(dt)
+                self._heat(dt, ux, uy)
             # the separation push of this step's gradient pass (zero when switched off)
             px, py = self._push
             if fx.solidification:
@@ -960,7 +976,7 @@ class SPHSolver:
         if new_x.size and grid_last is not None:
             new_x, new_y = self._follow_supply(new_x, new_y, grid_last)
         if new_x.size:
-            self._add(new_x, new_y, np.full(new_x.size, self.emitter.particle_volume))
+            self._add(new_x, new_y, np.full(new_x.size, self.emitter.particle_volume), self.t + dt)
             self.emitted_volume += new_x.size * self.emitter.particle_volume
             self.at_rest = False
         self.t += dt
@@ -1036,6 +1052,11 @@ class SPHSolver:
             viscosity_law=visc if fx.temperature_viscosity else None,
             yield_law=yld if (fx.temperature_viscosity and fx.bingham) else None,
             cooling=cooling,
+            crust=(
+                np.array([lava.crust_cover, lava.crust_cover_decay], dtype=np.float64)
+                if fx.crust
+                else None
+            ),
             heat_kappa=(
                 lava.thermal_conductivity / (lava.density * lava.heat_capacity)
                 if fx.heat_diffusion
@@ -1075,6 +1096,7 @@ class SPHSolver:
             res = ex.advance(
                 self.x, self.y, self.volume, self.thickness, self.smoothing, self.ux, self.uy,
                 self.temperature if fx.cooling else None,
+                self.born if fx.crust else None,
                 c.cell_start, c.x_min, c.y_min, c.cell_size, c.n_cx, c.n_cy, self.at_rest,
                 ta.elevation, self.grad_x, self.grad_y, ta.closed, self.deposit,
                 ta.x0, ta.y0, ta.dx, a["scheme"],
@@ -1085,14 +1107,17 @@ class SPHSolver:
                 a["numerics"], nm.well_balanced, nm.gradient_correction,
                 nm.gradient_form == "adjoint", nm.integrator == "heun",
                 fx.rheology, lava.density, lava.gravity, self._mu, self._tau,
-                a["viscosity_law"], a["yield_law"], a["cooling"], a["heat_kappa"], a["inertia"],
+                a["viscosity_law"], a["yield_law"], a["cooling"], a["crust"], a["heat_kappa"],
+                a["inertia"],
                 self.t, t_end, tol, min_cap, max_steps - (int(ic[ex.IC_STEPS]) - steps0),
                 ic, fc, info,
             )  # fmt: skip
             (self.x, self.y, self.volume, self.thickness, self.smoothing, self.ux, self.uy,
-             temperature, cells, self.t, status, self.at_rest) = res  # fmt: skip
+             temperature, born, cells, self.t, status, self.at_rest) = res  # fmt: skip
             if fx.cooling:
                 self.temperature = temperature
+            if fx.crust:
+                self.born = born
             self.cells = CellList(*cells)
             if status == ex.NEED_CANDIDATES:
                 em.top_up(int(info[0]), int(info[1]))

@@ -18,6 +18,7 @@ from lavahazard.simulation import post_eruption_terrain
 OPTIONAL = (
     "bingham",
     "cooling",
+    "crust",
     "heat_diffusion",
     "temperature_viscosity",
     "solidification",
@@ -99,7 +100,7 @@ print(json.dumps({"kernels": {k: len(f.signatures) for k, f in kernels.items()},
 #: The compiled explicit loop's input of each effect: ``None`` (its type ``none``) switches the
 #: effect's branches out before Numba compiles (``lavahazard.sph.explicit``).
 _EFFECT_INPUT = {
-    "cooling": "temperature", "heat_diffusion": "heat_kappa",
+    "cooling": "temperature", "crust": "crust", "heat_diffusion": "heat_kappa",
     "temperature_viscosity": "viscosity_law", "solidification": "deposit", "inertia": "inertia",
 }  # fmt: skip
 

@@ -150,8 +150,8 @@ def _deposit(x, y, volume, smoothing, elevation, grad_x, grad_y, deposit, tx0, t
 
 @nb.njit(**JIT)
 def _prepare(
-    x, y, volume, thickness, smoothing, ux, uy, temperature, closed, tx0, ty0, tdx, fc, nm,
-    adapt,
+    x, y, volume, thickness, smoothing, ux, uy, temperature, born, closed, tx0, ty0, tdx, fc,
+    nm, adapt,
 ):  # fmt: skip
     """Remove the particles off the raster, rebuild the cells, sum the heights.
 
@@ -159,6 +159,7 @@ def _prepare(
     the new heights (each may grow by the cell margin of the largest).
     """
     temp = temperature
+    bn = born
     n = x.shape[0]
     out = outside_mask(x, y, closed, tx0, ty0, tdx, np.empty(n, dtype=np.bool_))
     if out.any():
@@ -168,6 +169,8 @@ def _prepare(
         smoothing, ux, uy = smoothing[keep], ux[keep], uy[keep]
         if temperature is not None:
             temp = temp[keep]
+        if born is not None:
+            bn = bn[keep]
     n = x.shape[0]
     l_top = smoothing.max() if n else 0.0
     cell_size = nm[NM_CELL_FRACTION] * l_top
@@ -176,6 +179,8 @@ def _prepare(
     smoothing, ux, uy = smoothing[order], ux[order], uy[order]
     if temperature is not None:
         temp = temp[order]
+    if born is not None:
+        bn = bn[order]
     cells = (order, cell_start, x_min, y_min, cell_size, n_cx, n_cy)
     if n:
         if adapt:
@@ -189,7 +194,7 @@ def _prepare(
                 x, y, volume, smoothing, cell_start, x_min, y_min, cell_size, n_cx, n_cy,
                 thickness,
             )  # fmt: skip
-    return x, y, volume, thickness, smoothing, ux, uy, temp, cells
+    return x, y, volume, thickness, smoothing, ux, uy, temp, bn, cells
 
 
 @nb.njit(**JIT)
@@ -275,7 +280,7 @@ def _candidates_short(
 
 @nb.njit(**JIT)
 def advance(
-    x, y, volume, thickness, smoothing, ux, uy, temperature,
+    x, y, volume, thickness, smoothing, ux, uy, temperature, born,
     cell_start, x_min, y_min, cell_size, n_cx, n_cy, at_rest,
     elevation, grad_x, grad_y, closed, deposit, tx0, ty0, tdx, scheme,
     vent_times, vent_rates, vent_offsets, vent_geometry, backlog, requested,
@@ -283,7 +288,7 @@ def advance(
     particle_volume, emit_pad, h_ref, l0, eruption_temperature,
     nm, well_balanced, correct, adjoint, heun,
     rheology, density, gravity, mu0, tau0,
-    viscosity_law, yield_law, cooling, heat_kappa, inertia,
+    viscosity_law, yield_law, cooling, crust, heat_kappa, inertia,
     t, t_end, tol, min_cap, max_steps, ic, fc, info,
 ):  # fmt: skip
     """Explicit steps from ``t`` until ``t_end`` (s), ``max_steps`` of them at most.
@@ -303,6 +308,8 @@ def advance(
         Whether all the lava was at rest after the last step.
     temperature : ndarray of float, shape (n,), or None
         Temperatures (K) with ``cooling``; None switches every heat law out.
+    born : ndarray of float, shape (n,), or None
+        With ``crust``: when each particle left its vent (s), the age of its surface.
     elevation, grad_x, grad_y : ndarray of float, shape (n_rows, n_cols)
         Terrain (m) and its gradient (1) at nodes; ``closed`` (bool) the nodata nodes.
     deposit : ndarray of float, shape (n_rows, n_cols), or None
@@ -335,6 +342,9 @@ def advance(
         With ``temperature_viscosity`` and ``bingham``: ``tau_0``, ``T_v``, ``B_y``, ``C_y``.
     cooling : ndarray of float, shape (7,)
         Heat-loss constants (the ``CO_*`` entries); read only with a temperature.
+    crust : ndarray of float, shape (2,), or None
+        With ``crust``: the crust cover's ``f_c`` and ``a`` (s m-1)
+        (:mod:`lavahazard.physics.crust`).
     heat_kappa : float or None
         Thermal diffusivity (m2 s-1) with ``heat_diffusion``.
     inertia : float or None
@@ -351,11 +361,13 @@ def advance(
     Returns
     -------
     tuple
-        ``x, y, volume, thickness, smoothing, ux, uy, temperature, cells, t, status, at_rest``
+        ``x, y, volume, thickness, smoothing, ux, uy, temperature, born, cells, t, status,
+        at_rest``
         with ``cells = (order, cell_start, x_min, y_min, cell_size, n_cx, n_cy)``.
     """
     cells = (np.arange(x.shape[0]), cell_start, x_min, y_min, cell_size, n_cx, n_cy)
     temp = temperature
+    bn = born
     status = REACHED
     taken = 0
     while t < t_end - tol:
@@ -449,11 +461,18 @@ def advance(
                         x, y, volume, thickness, smoothing, temp,
                         cell_start, x_min, y_min, cell_size, n_cx, n_cy, dt, heat_kappa,
                     )  # fmt: skip
-                cool(
-                    thickness, temp, dt, cooling[CO_DENSITY], cooling[CO_HEAT_CAPACITY],
-                    cooling[CO_AMBIENT], cooling[CO_EMISSIVITY], cooling[CO_CONVECTIVE],
-                    cooling[CO_GROUND], temp,
-                )  # fmt: skip
+                if crust is None:
+                    cool(
+                        thickness, temp, dt, cooling[CO_DENSITY], cooling[CO_HEAT_CAPACITY],
+                        cooling[CO_AMBIENT], cooling[CO_EMISSIVITY], cooling[CO_CONVECTIVE],
+                        cooling[CO_GROUND], temp,
+                    )  # fmt: skip
+                else:
+                    cool(
+                        thickness, temp, dt, cooling[CO_DENSITY], cooling[CO_HEAT_CAPACITY],
+                        cooling[CO_AMBIENT], cooling[CO_EMISSIVITY], cooling[CO_CONVECTIVE],
+                        cooling[CO_GROUND], temp, t - bn, np.sqrt(vx * vx + vy * vy), crust,
+                    )  # fmt: skip
             if deposit is not None:
                 frozen = np.zeros(n, dtype=np.bool_)
                 if temperature is not None:
@@ -473,6 +492,8 @@ def advance(
                     vx, vy, mob, px, py = vx[keep], vy[keep], mob[keep], px[keep], py[keep]
                     if temperature is not None:
                         temp = temp[keep]
+                    if born is not None:
+                        bn = bn[keep]
                     n = x.shape[0]
             ic[IC_STEPS] += 1
             ic[IC_PARTICLE_STEPS] += n
@@ -493,6 +514,8 @@ def advance(
                 px, py = px[order], py[order]
                 if temperature is not None:
                     temp = temp[order]
+                if born is not None:
+                    bn = bn[order]
                 cells = (order, cell_start, x_min, y_min, cs, n_cx, n_cy)
                 column_thickness(
                     x, y, volume, smoothing, cell_start, x_min, y_min, cs, n_cx, n_cy, thickness
@@ -538,12 +561,14 @@ def advance(
             uy = np.concatenate((uy, np.zeros(k)))
             if temperature is not None:
                 temp = np.concatenate((temp, np.full(k, eruption_temperature)))
+            if born is not None:
+                bn = np.concatenate((bn, np.full(k, t + dt)))
             fc[FC_EMITTED] += k * particle_volume
             at_rest = False
         t += dt
         taken += 1
-        x, y, volume, thickness, smoothing, ux, uy, temp, cells = _prepare(
-            x, y, volume, thickness, smoothing, ux, uy, temp, closed, tx0, ty0, tdx,
+        x, y, volume, thickness, smoothing, ux, uy, temp, bn, cells = _prepare(
+            x, y, volume, thickness, smoothing, ux, uy, temp, bn, closed, tx0, ty0, tdx,
             fc, nm, True,
         )  # fmt: skip
         if (x.shape[0] == 0 or at_rest) and not vents_active(
@@ -551,4 +576,4 @@ def advance(
         ):
             status = STOPPED
             break
-    return x, y, volume, thickness, smoothing, ux, uy, temp, cells, t, status, at_rest
+    return x, y, volume, thickness, smoothing, ux, uy, temp, bn, cells, t, status, at_rest

@@ -9,7 +9,7 @@ import numpy as np
 
 from .._jit import JIT_PARALLEL
 from .kernels import poly6
-from .neighbours import cells_within
+from .neighbours import cell_is_far, cell_max_radius, cells_within
 
 
 def thickness_at_nodes(
@@ -44,6 +44,7 @@ def weighted_at_nodes(
     """
     per = 1 if values.shape[0] > 1 else 0
     l_max = smoothing.max() if smoothing.shape[0] else 0.0
+    cell_l = cell_max_radius(smoothing, cell_start)
     n_win = (row_hi - row_lo) * (col_hi - col_lo)
     n_c = col_hi - col_lo
     for k in nb.prange(n_win):
@@ -57,10 +58,14 @@ def weighted_at_nodes(
         )
         s = 0.0
         for gy in range(gy_lo, gy_hi):
-            row = gy * n_cx  # a row's cells are contiguous: one range
-            for j in range(cell_start[row + gx_lo], cell_start[row + gx_hi]):
-                ddx = px - x[j]
-                ddy = py - y[j]
-                s += volume[j] * values[j * per] * poly6(ddx * ddx + ddy * ddy, smoothing[j])
+            row = gy * n_cx
+            for gx in range(gx_lo, gx_hi):
+                # a cell none of whose particles reaches the node adds nothing
+                if cell_is_far(px, py, gx, gy, x_min, y_min, cell_size, cell_l[row + gx]):
+                    continue
+                for j in range(cell_start[row + gx], cell_start[row + gx + 1]):
+                    ddx = px - x[j]
+                    ddy = py - y[j]
+                    s += volume[j] * values[j * per] * poly6(ddx * ddx + ddy * ddy, smoothing[j])
         out[r, c] = s
     return out

@@ -40,7 +40,7 @@ import numpy as np
 from .._jit import JIT, JIT_PARALLEL
 from ..physics.rheology import mobility
 from .kernels import poly6_dw, spiky_dw, viscosity_laplacian
-from .neighbours import cells_within
+from .neighbours import cell_is_far, cell_max_radius, cells_within
 
 # A correction matrix whose smaller eigenvalue falls below this (a particle with too few
 # or collinear neighbours) is not inverted: the plain sum is used instead.
@@ -173,6 +173,7 @@ def surface_gradient(
     per_mu = 1 if viscosity.shape[0] > 1 else 0
     per_tau = 1 if yield_strength.shape[0] > 1 else 0
     l_max = smoothing.max() if smoothing.shape[0] else 0.0
+    cell_l = cell_max_radius(smoothing, cell_start)
     for i in nb.prange(x.shape[0]):
         xi = x[i]
         yi = y[i]
@@ -195,38 +196,45 @@ def surface_gradient(
         myx = 0.0
         myy = 0.0
         for cgy in range(gy_lo, gy_hi):
-            row = cgy * n_cx  # a row's cells are contiguous: one range
-            for j in range(cell_start[row + gx_lo], cell_start[row + gx_hi]):
-                if j == i:
+            row = cgy * n_cx
+            for cgx in range(gx_lo, gx_hi):
+                # a cell none of whose particles reaches i is skipped: same pairs, same order
+                lc = cell_l[row + cgx] if adjoint else 0.5 * (li + cell_l[row + cgx])
+                if cell_is_far(xi, yi, cgx, cgy, x_min, y_min, cell_size, lc):
                     continue
-                rx = x[j] - xi
-                ry = y[j] - yi
-                r2 = rx * rx + ry * ry
-                lij = smoothing[j] if adjoint else 0.5 * (li + smoothing[j])
-                if r2 >= lij * lij:
-                    continue
-                aj = volume[j] / thickness[j]
-                if separation > 0.0:
-                    dpx, dpy = separation_push(i, j, rx, ry, r2, ai, aj, separation, reference_area)
-                    px += dpx
-                    py += dpy
-                if r2 == 0.0:
-                    continue
-                r = math.sqrt(r2)
-                # grad_i W(x_i - x_j) = W'(r) (x_i - x_j) / r = -W'(r) (x_j - x_i) / r
-                f, a = pair_weight(r, lij, volume[j], thickness[i], thickness[j], adjoint)
-                wx = f * rx
-                wy = f * ry
-                if well_balanced:
-                    d = thickness[j] + terrain_z[j] - si - (hgx * rx + hgy * ry)
-                else:
-                    d = thickness[j] - thickness[i]
-                gx += a * d * wx
-                gy += a * d * wy
-                mxx += a * wx * rx
-                mxy += a * wx * ry
-                myx += a * wy * rx
-                myy += a * wy * ry
+                for j in range(cell_start[row + cgx], cell_start[row + cgx + 1]):
+                    if j == i:
+                        continue
+                    rx = x[j] - xi
+                    ry = y[j] - yi
+                    r2 = rx * rx + ry * ry
+                    lij = smoothing[j] if adjoint else 0.5 * (li + smoothing[j])
+                    if r2 >= lij * lij:
+                        continue
+                    aj = volume[j] / thickness[j]
+                    if separation > 0.0:
+                        dpx, dpy = separation_push(
+                            i, j, rx, ry, r2, ai, aj, separation, reference_area
+                        )
+                        px += dpx
+                        py += dpy
+                    if r2 == 0.0:
+                        continue
+                    r = math.sqrt(r2)
+                    # grad_i W(x_i - x_j) = W'(r) (x_i - x_j) / r = -W'(r) (x_j - x_i) / r
+                    f, a = pair_weight(r, lij, volume[j], thickness[i], thickness[j], adjoint)
+                    wx = f * rx
+                    wy = f * ry
+                    if well_balanced:
+                        d = thickness[j] + terrain_z[j] - si - (hgx * rx + hgy * ry)
+                    else:
+                        d = thickness[j] - thickness[i]
+                    gx += a * d * wx
+                    gy += a * d * wy
+                    mxx += a * wx * rx
+                    mxy += a * wx * ry
+                    myx += a * wy * rx
+                    myy += a * wy * ry
         if correct:
             lxx, lxy, lyx, lyy = correction_inverse(mxx, mxy, myx, myy)
             gx, gy = lxx * gx + lxy * gy, lyx * gx + lyy * gy

@@ -43,6 +43,35 @@ def cells_within(px, py, reach, x_min, y_min, cell_size, n_cx, n_cy):
     return gx_lo, gx_hi, gy_lo, gy_hi
 
 
+@nb.njit(**JIT)
+def cell_max_radius(radius, cell_start):
+    """Largest ``radius`` of the particles of each cell (0 for an empty cell).
+
+    The particles must be in cell order. A query for the pairs within each neighbour's own
+    radius skips a cell farther than its largest radius (:func:`cell_is_far`): where the radii
+    vary (thin fronts reach four times farther than the body), most cells within the largest
+    radius hold no particle that reaches the query.
+    """
+    n_cells = cell_start.shape[0] - 1
+    out = np.zeros(n_cells)
+    for c in range(n_cells):
+        m = 0.0
+        for j in range(cell_start[c], cell_start[c + 1]):
+            m = max(m, radius[j])
+        out[c] = m
+    return out
+
+
+@nb.njit(inline="always", cache=True)
+def cell_is_far(px, py, gx, gy, x_min, y_min, cell_size, reach):
+    """True if every point of cell ``(gx, gy)`` is at least ``reach`` from ``(px, py)``."""
+    x_lo = x_min + gx * cell_size
+    y_lo = y_min + gy * cell_size
+    dx = max(x_lo - px, 0.0, px - (x_lo + cell_size))
+    dy = max(y_lo - py, 0.0, py - (y_lo + cell_size))
+    return dx * dx + dy * dy >= reach * reach
+
+
 class CellList:
     """A built cell list: plain arrays, consumed by the kernels.
 
