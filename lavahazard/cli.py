@@ -202,13 +202,15 @@ def _run_summary(ds, written) -> str:
     steps, wall, work = int(a["n_steps"]), float(a["wall_time_s"]), float(a["particle_steps"])
     emitted, active = float(a["emitted_volume_m3"]), float(a["active_volume_m3"])
     outflow = float(a["outflow_volume_m3"])
+    solidified = float(a.get("solidified_volume_m3", 0.0))
     rate = f" ({work / wall:.3g} per second)" if wall > 0 else ""
-    error = (emitted - active - outflow) / emitted if emitted > 0 else 0.0
+    error = float(a["volume_error"])
+    frozen = f" + solidified {solidified:.6g} m3" if solidified > 0.0 else ""
     lines = [
         f"wrote {', '.join(str(p) for p in written)}",
         f"  {steps} time steps in {wall:.3g} s of wall time; {work:.4g} particle-steps{rate}",
         f"  volume: emitted {emitted:.6g} m3 = active {active:.6g} m3 + outflow "
-        f"{outflow:.6g} m3 (relative error {error:.2g})",
+        f"{outflow:.6g} m3{frozen} (relative error {error:.2g})",
     ]
     return "\n".join(lines)
 

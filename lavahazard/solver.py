@@ -1037,6 +1037,8 @@ class SPHSolver:
         arr[ex.NM_CELL_FRACTION] = CELL_FRACTION
         arr[ex.NM_REYNOLDS] = REYNOLDS_ADVISORY
         arr[ex.NM_VARIABLE_SMOOTHING] = 1.0 if nm.variable_smoothing else 0.0
+        z = self.terrain.elevation[np.isfinite(self.terrain.elevation)]
+        arr[ex.NM_RELIEF] = float(z.max() - z.min()) if z.size else 0.0
         law = VFT if lava.viscosity_law == "vft" else EXPONENTIAL
         visc = np.array([law, lava.viscosity, lava.eruption_temperature, lava.viscosity_b,
                          lava.vft_a, lava.vft_b, lava.vft_c], dtype=np.float64)  # fmt: skip
@@ -1143,6 +1145,14 @@ class SPHSolver:
         r["share_time"] = float(fc[ex.FC_RE_SHARE_TIME])
         if status == ex.NON_FINITE:
             raise SolverError(f"non-finite velocity at t = {self.t:.6g} s ({self.n} particles)")
+        if status == ex.RUNAWAY:
+            raise SolverError(
+                f"a particle ran away at t = {self.t:.6g} s: {info[0]:.3g} m/s at "
+                f"({info[2]:.2f}, {info[3]:.2f}) m (thickness {info[4]:.3g} m), beyond "
+                f"{ex.RUNAWAY_FACTOR:g} times the scene's inviscid bound ({info[1]:.3g} m/s "
+                "in all): the lubrication law or the step failed there; for a runny lava add "
+                "'inertia' to [physics] effects, else lower [numerics] cfl or c_diff"
+            )
         if status == ex.DT_COLLAPSE:
             which = "diffusive" if info[1] else "advective"
             raise SolverError(

@@ -341,3 +341,19 @@ def test_ctrl_c_exits_130_and_writes_nothing(tmp_path):
     )
     assert "Traceback" not in stderr
     assert os.listdir(tmp_path) == []
+
+
+def test_run_summary_counts_the_solidified_lava():
+    """The closing budget names the lava frozen into the terrain and reports the run's own error."""
+    import xarray as xr
+
+    from lavahazard.cli import _run_summary
+
+    attrs = {
+        "n_steps": 10, "wall_time_s": 1.0, "particle_steps": 100.0,
+        "emitted_volume_m3": 1000.0, "active_volume_m3": 100.0, "outflow_volume_m3": 0.0,
+        "solidified_volume_m3": 900.0, "volume_error": 2e-16,
+    }  # fmt: skip
+    text = _run_summary(xr.Dataset(attrs=attrs), ["out.nc"])
+    assert "solidified 900 m3" in text
+    assert "relative error 2e-16" in text

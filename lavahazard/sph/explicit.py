@@ -49,6 +49,12 @@ STOPPED = 2  #: no lava left to move (none, or all at rest) and no vent erupting
 NEED_CANDIDATES = 3  #: a vent's candidate queue cannot cover the next step (``info[0:2]``)
 NON_FINITE = -1  #: a velocity is not finite
 DT_COLLAPSE = -2  #: the step fell below its floor (``info`` says where)
+RUNAWAY = -3  #: a speed beyond any physical bound (``info``: speed, bound, x, y, thickness)
+
+#: A particle faster than this many times the inviscid bound of the scene (the dam-break speed
+#: ``2 sqrt(g h)`` of the thickest column plus the free fall ``sqrt(2 g relief)`` through the
+#: raster's relief) is a solver failure, not a flow.
+RUNAWAY_FACTOR = 100.0
 
 # Indices of the integer counters ``ic`` and the float counters ``fc`` of :func:`advance`.
 IC_STEPS, IC_PARTICLE_STEPS, IC_ADVECTIVE, IC_DIFFUSIVE, IC_CAPPED, IC_FROZEN = range(6)
@@ -63,9 +69,9 @@ N_FLOAT_COUNTERS = 13
 (
     NM_C_ADV, NM_C_DIFF, NM_WAVE_FACTOR, NM_MAX_DT, NM_DT_FLOOR, NM_MIN_SEPARATION,
     NM_REFERENCE_AREA, NM_VISCOSITY_SMOOTHING, NM_ETA, NM_L_MIN, NM_L_MAX, NM_CELL_MARGIN,
-    NM_CELL_FRACTION, NM_REYNOLDS, NM_VARIABLE_SMOOTHING,
-) = range(15)  # fmt: skip
-N_NUMERICS = 15
+    NM_CELL_FRACTION, NM_REYNOLDS, NM_VARIABLE_SMOOTHING, NM_RELIEF,
+) = range(16)  # fmt: skip
+N_NUMERICS = 16
 
 # Entries of the cooling array: rho, c_p, T_ambient, emissivity, h_c, k_g/d_g, T_solidus.
 CO_DENSITY, CO_HEAT_CAPACITY, CO_AMBIENT, CO_EMISSIVITY, CO_CONVECTIVE, CO_GROUND, CO_SOLIDUS = (
@@ -403,6 +409,18 @@ def advance(
             if not (np.all(np.isfinite(vx)) and np.all(np.isfinite(vy))):
                 status = NON_FINITE
                 info[0] = n
+                break
+            speed2 = vx * vx + vy * vy
+            i_fast = int(np.argmax(speed2))
+            inviscid = 2.0 * math.sqrt(gravity * thickness.max())
+            bound = RUNAWAY_FACTOR * (inviscid + math.sqrt(2.0 * gravity * nm[NM_RELIEF]))
+            if speed2[i_fast] > bound * bound:
+                status = RUNAWAY
+                info[0] = math.sqrt(speed2[i_fast])
+                info[1] = bound
+                info[2] = x[i_fast]
+                info[3] = y[i_fast]
+                info[4] = thickness[i_fast]
                 break
             # the step: the advective and diffusive limits, the vents' and the caller's caps
             wave = 0.0
