@@ -750,6 +750,10 @@ def _cell_centred(op, face_values):
     return 0.5 * (fx[:, :-1] + fx[:, 1:]), 0.5 * (fy[:-1, :] + fy[1:, :])
 
 
+#: Mean thickness (m) under a point's kernel below which :func:`velocity` reports no velocity.
+DRY_FILM = 1.0e-6
+
+
 def velocity(op, x, y, radius, h):
     """The lava's depth-mean velocity (m s-1) at points, from the grid's fluxes at heights ``h``.
 
@@ -779,7 +783,7 @@ def thickness_at(op, x, y, radius, h):
 
 @nb.njit(**JIT)
 def _gather_ratio(x, y, radius, qx, qy, h, x0, y0, dx):
-    """``sum w q / sum w h`` over each point's kernel, 0 where ``sum w h`` is not positive.
+    """``sum w q / sum w h`` over each point's kernel, 0 where ``sum w h <= DRY_FILM sum w``.
 
     See :func:`velocity` and :func:`thickness_at`.
     """
@@ -792,6 +796,7 @@ def _gather_ratio(x, y, radius, qx, qy, h, x0, y0, dx):
         sx = 0.0
         sy = 0.0
         sh = 0.0
+        sw = 0.0
         for j in range(j0, j1 + 1):
             for i in range(i0, i1 + 1):
                 w = _kernel_weight(x[p], y[p], radius[p], x0, y0, dx, i, j)
@@ -799,7 +804,10 @@ def _gather_ratio(x, y, radius, qx, qy, h, x0, y0, dx):
                     sx += w * qx[j, i]
                     sy += w * qy[j, i]
                     sh += w * h[j, i]
-        if sh > 0.0:
+                    sw += w
+        # a point whose kernel holds a film under DRY_FILM has no velocity to speak of: its
+        # q / h is round-off over round-off (up to 6e18 m/s was reported at a frozen front)
+        if sh > DRY_FILM * sw:
             ux[p] = sx / sh
             uy[p] = sy / sh
     return ux, uy

@@ -1146,13 +1146,7 @@ class SPHSolver:
         if status == ex.NON_FINITE:
             raise SolverError(f"non-finite velocity at t = {self.t:.6g} s ({self.n} particles)")
         if status == ex.RUNAWAY:
-            raise SolverError(
-                f"a particle ran away at t = {self.t:.6g} s: {info[0]:.3g} m/s at "
-                f"({info[2]:.2f}, {info[3]:.2f}) m (thickness {info[4]:.3g} m), beyond "
-                f"{ex.RUNAWAY_FACTOR:g} times the scene's inviscid bound ({info[1]:.3g} m/s "
-                "in all): the lubrication law or the step failed there; for a runny lava add "
-                "'inertia' to [physics] effects, else lower [numerics] cfl or c_diff"
-            )
+            self._raise_runaway(*info[:5])
         if status == ex.DT_COLLAPSE:
             which = "diffusive" if info[1] else "advective"
             raise SolverError(
@@ -1162,6 +1156,17 @@ class SPHSolver:
                 f"{info[4]:.3g} m, speed {info[5]:.3g} m/s; "
                 "raise the viscosity or the particle spacing, or set [numerics] min_dt"
             )
+
+    def _raise_runaway(self, speed, bound, x, y, thickness):
+        from .sph.explicit import RUNAWAY_FACTOR
+
+        raise SolverError(
+            f"a particle ran away at t = {self.t:.6g} s: {speed:.3g} m/s at "
+            f"({x:.2f}, {y:.2f}) m (thickness {thickness:.3g} m), beyond "
+            f"{RUNAWAY_FACTOR:g} times the scene's inviscid bound ({bound:.3g} m/s "
+            "in all): the lubrication law or the step failed there; for a runny lava add "
+            "'inertia' to [physics] effects, else lower [numerics] cfl or c_diff"
+        )
 
     def _follow_supply(self, x, y, grid_last):
         """Move particles emitted during a grid implicit step as the supply they carry moved.

@@ -111,21 +111,23 @@ def test_solver_lava_defaults_are_the_scenario_defaults():
             assert f.default == SCHEMA["lava"][f.name].default, f.name
 
 
-def test_a_runaway_particle_stops_the_run_with_where_it_was():
-    """A speed beyond 100 times the scene's inviscid bound is a solver failure, not a flow.
+@pytest.mark.parametrize("integrator", ["euler", "heun"])
+def test_a_runaway_particle_stops_the_run_with_where_it_was(integrator):
+    """A speed beyond 10^4 times the scene's inviscid bound is a solver failure, not a flow.
 
     After ten minutes of the Quickstart, the node nearest the thickest particle is raised by
-    1 000 km (a state no step of this scene can reach): the surface gradient there becomes
-    steep beyond any lava's reach; the lava it draws in is driven faster with every step and,
-    past 100 (2 sqrt(g h) + sqrt(2 g relief)) = 1.3 10^4 m/s for the scene's 0.6 km relief
-    (measured: 1.43 10^4 m/s at t = 786 s), the run stops with an error that names the time,
-    the speed and the position instead of moving the lava on.
+    10^7 km (a state no step of this scene can reach): the lava beside it is driven at
+    ~10^7 m/s, above 10^4 (2 sqrt(g h) + sqrt(2 g relief)) = 1.2 10^6 m/s for the scene's
+    0.6 km relief, and the next step stops with an error that names the time, the speed and
+    the position instead of moving the lava on. (A spike of 10^8 m is caught by the explicit
+    step's floor first, at 6.6 10^5 m/s.)
     """
     from lavahazard.simulation import build_solver
 
-    sc = lh.Scenario.default().with_overrides(
-        ["run.duration=600", "run.output_times=[]", "numerics.particle_spacing=10.0"]
-    )
+    sc = lh.Scenario.default().with_overrides([
+        "run.duration=600", "run.output_times=[]", "numerics.particle_spacing=10.0",
+        f"numerics.integrator={integrator}",
+    ])  # fmt: skip
     solver, _, _ = build_solver(sc)
     solver.prepare()
     solver.advance(600.0)
@@ -133,7 +135,7 @@ def test_a_runaway_particle_stops_the_run_with_where_it_was():
     i = int(np.argmax(solver.thickness))
     c = int(round((solver.x[i] - ta.x0) / ta.dx))
     r = int(round((solver.y[i] - ta.y0) / ta.dx))
-    ta.elevation[r, c] += 1.0e6
+    ta.elevation[r, c] += 1.0e10
     with pytest.raises(lh.SolverError, match=r"ran away at t = [0-9.]+ s: [0-9.e+]+ m/s at \("):
         solver.advance(1200.0)
     assert 600.0 <= solver.t < 1200.0

@@ -53,8 +53,10 @@ RUNAWAY = -3  #: a speed beyond any physical bound (``info``: speed, bound, x, y
 
 #: A particle faster than this many times the inviscid bound of the scene (the dam-break speed
 #: ``2 sqrt(g h)`` of the thickest column plus the free fall ``sqrt(2 g relief)`` through the
-#: raster's relief) is a solver failure, not a flow.
-RUNAWAY_FACTOR = 100.0
+#: raster's relief) is a solver failure, not a flow. Four orders of magnitude: the lubrication
+#: law's own excesses stay below it (a 1 Pa s dam break reaches 3e3 times the bound at its wall,
+#: which the lubrication advisory reports), a numerical blow-up passes it within a few steps.
+RUNAWAY_FACTOR = 1.0e4
 
 # Indices of the integer counters ``ic`` and the float counters ``fc`` of :func:`advance`.
 IC_STEPS, IC_PARTICLE_STEPS, IC_ADVECTIVE, IC_DIFFUSIVE, IC_CAPPED, IC_FROZEN = range(6)
