@@ -1086,9 +1086,7 @@ class SPHSolver:
         fc[ex.FC_RE_MAX] = self.reynolds["max"]
         fc[ex.FC_RE_SHARE_TIME] = self.reynolds["share_time"]
         info = np.zeros(8)
-        times = np.concatenate([v.times for v in em.vents]) if em.vents else np.zeros(0)
-        rates = np.concatenate([v.rates for v in em.vents]) if em.vents else np.zeros(0)
-        offsets = np.cumsum([0] + [v.times.size for v in em.vents]).astype(np.intp)
+        times, rates, offsets = em.curves()
         geometry = em.geometry()
         steps0 = cnt.n_steps
         while True:

@@ -203,45 +203,40 @@ class VentEmitter:
         """True while some vent still has volume to give after ``t`` (s)."""
         return any(v.erupts_after(t) for v in self.vents)
 
+    def curves(self):
+        """The vents' effusion curves concatenated, as the compiled emission takes them.
+
+        Returns ``times, rates, offsets``: vent ``k``'s curve is ``offsets[k]:offsets[k + 1]``.
+        """
+        if not self.vents:
+            return np.zeros(0), np.zeros(0), np.zeros(1, dtype=np.intp)
+        times = np.concatenate([v.times for v in self.vents])
+        rates = np.concatenate([v.rates for v in self.vents])
+        offsets = np.cumsum([0] + [v.times.size for v in self.vents]).astype(np.intp)
+        return times, rates, offsets
+
     def emit(self, t0, t1, x, y):
         """Particles due between ``t0`` and ``t1`` (s), placed away from ``x, y``.
+
+        :func:`lavahazard.sph.emission.emit_particles`, after topping up the queues it draws on.
 
         Returns
         -------
         new_x, new_y : ndarray of float
             Positions (m) of the new particles, each of volume ``particle_volume``.
         """
-        out_x, out_y = [], []
         for k, vent in enumerate(self.vents):
             dv = vent.volume_between(t0, t1)
-            self.requested[k] += dv
-            self.backlog[k] += dv
-            # whole particles due; a backlog within round-off of a whole particle counts as one
-            n = int(math.floor(self.backlog[k] / self.particle_volume * (1.0 + 1e-12)))
-            if n == 0:
-                continue
-            self.backlog[k] = max(self.backlog[k] - n * self.particle_volume, 0.0)
-            x_lo, x_hi, y_lo, y_hi = vent.reach()
-            pad = 2.0 * self.spacing
-            near = (x > x_lo - pad) & (x < x_hi + pad) & (y > y_lo - pad) & (y < y_hi + pad)
-            m = int(near.sum())
-            px = np.empty(m + n)
-            py = np.empty(m + n)
-            px[:m] = x[near]
-            py[:m] = y[near]
-            for _ in range(n):
-                if self.candidates_next[k] >= self.candidates_filled[k]:
-                    self.top_up(k)
-                p = self.candidates_next[k]
-                self.candidates_next[k] += 1
-                cx, cy = self.candidates_x[k, p], self.candidates_y[k, p]
-                best = _emission.best_candidate(cx, cy, px, py, m)
-                px[m] = cx[best]
-                py[m] = cy[best]
-                m += 1
-                out_x.append(cx[best])
-                out_y.append(cy[best])
-        return np.asarray(out_x, dtype=float), np.asarray(out_y, dtype=float)
+            due = int(math.floor((self.backlog[k] + dv) / self.particle_volume * (1.0 + 1e-12)))
+            if due > self.candidates_filled[k] - self.candidates_next[k]:
+                self.top_up(k, due)
+        times, rates, offsets = self.curves()
+        return _emission.emit_particles(
+            float(t0), float(t1), np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64),
+            times, rates, offsets, self.geometry(), self.backlog, self.requested,
+            self.candidates_x, self.candidates_y, self.candidates_next, self.particle_volume,
+            2.0 * self.spacing,
+        )  # fmt: skip
 
 
 #: Particles' worth of candidate points a vent's queue is refilled with at a time.

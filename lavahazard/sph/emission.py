@@ -91,3 +91,53 @@ def best_candidate(cand_x, cand_y, px, py, n_points):
             best_d2 = d2_min
             best = c
     return best
+
+
+@nb.njit(**JIT)
+def emit_particles(
+    t0, t1, x, y, vent_times, vent_rates, vent_offsets, vent_geometry, backlog, requested,
+    cand_x, cand_y, cand_next, particle_volume, pad,
+):  # fmt: skip
+    """Positions (m) of the particles the vents owe between ``t0`` and ``t1`` (s).
+
+    Each vent ``k`` (its effusion curve ``vent_offsets[k]:vent_offsets[k + 1]`` of the
+    concatenated ``vent_times``, ``vent_rates``; its bounding box a row of ``vent_geometry``)
+    adds the volume erupted to its ``backlog`` (and ``requested``) and emits the whole particles
+    of ``particle_volume`` due; each goes to the best of the candidates of the next slot of its
+    queue (``cand_x``, ``cand_y`` from ``cand_next``; the caller keeps enough there), away from
+    the particles ``x, y`` within ``pad`` of the vent and from those placed before it.
+    """
+    new_x = []
+    new_y = []
+    for k in range(vent_offsets.shape[0] - 1):
+        a, b = vent_offsets[k], vent_offsets[k + 1]
+        dv = volume_between(vent_times[a:b], vent_rates[a:b], t0, t1)
+        requested[k] += dv
+        backlog[k] += dv
+        n = int(math.floor(backlog[k] / particle_volume * (1.0 + 1e-12)))
+        if n == 0:
+            continue
+        backlog[k] = max(backlog[k] - n * particle_volume, 0.0)
+        x_lo, x_hi = vent_geometry[k, 0], vent_geometry[k, 1]
+        y_lo, y_hi = vent_geometry[k, 2], vent_geometry[k, 3]
+        near = (x > x_lo - pad) & (x < x_hi + pad) & (y > y_lo - pad) & (y < y_hi + pad)
+        m = int(near.sum())
+        px = np.empty(m + n)
+        py = np.empty(m + n)
+        px[:m] = x[near]
+        py[:m] = y[near]
+        for _ in range(n):
+            p = cand_next[k]
+            cand_next[k] += 1
+            best = best_candidate(cand_x[k, p], cand_y[k, p], px, py, m)
+            px[m] = cand_x[k, p, best]
+            py[m] = cand_y[k, p, best]
+            m += 1
+            new_x.append(cand_x[k, p, best])
+            new_y.append(cand_y[k, p, best])
+    out_x = np.empty(len(new_x))
+    out_y = np.empty(len(new_y))
+    for i in range(len(new_x)):
+        out_x[i] = new_x[i]
+        out_y[i] = new_y[i]
+    return out_x, out_y

@@ -31,7 +31,7 @@ from ..physics.viscosity import viscosity_at_temperature, yield_strength_at_temp
 from .conduction import conduct_steps
 from .density import column_thickness
 from .deposition import deposit_particles
-from .emission import best_candidate, erupts_after, rate_at, volume_between
+from .emission import emit_particles, erupts_after, rate_at, volume_between
 from .motion import (
     inertial_velocity,
     reduced_reynolds,
@@ -123,6 +123,32 @@ def _surface(
         nm[NM_MIN_SEPARATION], nm[NM_REFERENCE_AREA], px, py,
     )  # fmt: skip
     return gx, gy, mob, px, py
+
+
+@nb.njit(**JIT)
+def _lubrication(
+    x, y, volume, thickness, smoothing, temperature, cells,
+    elevation, grad_x, grad_y, tx0, ty0, tdx,
+    well_balanced, correct, adjoint, rheology, density, gravity, mu0, tau0,
+    viscosity_law, yield_law, nm,
+):  # fmt: skip
+    """Lubrication velocity ``-M grad S`` (optionally smoothed), gradient, mobility and push."""
+    gx, gy, mob, px, py = _surface(
+        x, y, volume, thickness, smoothing, temperature, cells,
+        elevation, grad_x, grad_y, tx0, ty0, tdx, well_balanced, correct, adjoint,
+        rheology, density, gravity, mu0, tau0, viscosity_law, yield_law, nm,
+    )  # fmt: skip
+    vx = -mob * gx
+    vy = -mob * gy
+    if nm[NM_VISCOSITY_SMOOTHING] > 0.0:
+        n = x.shape[0]
+        _, cell_start, x_min, y_min, cell_size, n_cx, n_cy = cells
+        vx, vy = smooth_velocity(
+            x, y, volume, thickness, smoothing, vx, vy,
+            cell_start, x_min, y_min, cell_size, n_cx, n_cy,
+            nm[NM_VISCOSITY_SMOOTHING], np.empty(n), np.empty(n),
+        )  # fmt: skip
+    return vx, vy, gx, gy, mob, px, py
 
 
 @nb.njit(**JIT)
@@ -222,51 +248,6 @@ def vents_active(vent_times, vent_rates, vent_offsets, t):
         if erupts_after(vent_times[a:b], vent_rates[a:b], t):
             return True
     return False
-
-
-@nb.njit(**JIT)
-def _emit(
-    t0, t1, x, y, vent_times, vent_rates, vent_offsets, vent_geometry, backlog, requested,
-    cand_x, cand_y, cand_next, particle_volume, pad,
-):  # fmt: skip
-    """Positions of the particles the vents owe between ``t0`` and ``t1`` (s).
-
-    As :meth:`lavahazard.vents.VentEmitter.emit`, from the same candidate queues.
-    """
-    new_x = []
-    new_y = []
-    for k in range(vent_offsets.shape[0] - 1):
-        a, b = vent_offsets[k], vent_offsets[k + 1]
-        dv = volume_between(vent_times[a:b], vent_rates[a:b], t0, t1)
-        requested[k] += dv
-        backlog[k] += dv
-        n = int(math.floor(backlog[k] / particle_volume * (1.0 + 1e-12)))
-        if n == 0:
-            continue
-        backlog[k] = max(backlog[k] - n * particle_volume, 0.0)
-        x_lo, x_hi = vent_geometry[k, 0], vent_geometry[k, 1]
-        y_lo, y_hi = vent_geometry[k, 2], vent_geometry[k, 3]
-        near = (x > x_lo - pad) & (x < x_hi + pad) & (y > y_lo - pad) & (y < y_hi + pad)
-        m = int(near.sum())
-        px = np.empty(m + n)
-        py = np.empty(m + n)
-        px[:m] = x[near]
-        py[:m] = y[near]
-        for _ in range(n):
-            p = cand_next[k]
-            cand_next[k] += 1
-            best = best_candidate(cand_x[k, p], cand_y[k, p], px, py, m)
-            px[m] = cand_x[k, p, best]
-            py[m] = cand_y[k, p, best]
-            m += 1
-            new_x.append(cand_x[k, p, best])
-            new_y.append(cand_y[k, p, best])
-    out_x = np.empty(len(new_x))
-    out_y = np.empty(len(new_y))
-    for i in range(len(new_x)):
-        out_x[i] = new_x[i]
-        out_y[i] = new_y[i]
-    return out_x, out_y
 
 
 @nb.njit(**JIT)
@@ -394,20 +375,11 @@ def advance(
         dt = cap_e
         n = x.shape[0]
         if n:
-            gx, gy, mob, px, py = _surface(
+            vx, vy, gx, gy, mob, px, py = _lubrication(
                 x, y, volume, thickness, smoothing, temp, cells,
                 elevation, grad_x, grad_y, tx0, ty0, tdx, well_balanced, correct, adjoint,
                 rheology, density, gravity, mu0, tau0, viscosity_law, yield_law, nm,
             )  # fmt: skip
-            vx = -mob * gx
-            vy = -mob * gy
-            if nm[NM_VISCOSITY_SMOOTHING] > 0.0:
-                _, cell_start, x_min, y_min, cell_size, n_cx, n_cy = cells
-                vx, vy = smooth_velocity(
-                    x, y, volume, thickness, smoothing, vx, vy,
-                    cell_start, x_min, y_min, cell_size, n_cx, n_cy,
-                    nm[NM_VISCOSITY_SMOOTHING], np.empty(n), np.empty(n),
-                )  # fmt: skip
             if not (np.all(np.isfinite(vx)) and np.all(np.isfinite(vy))):
                 status = NON_FINITE
                 info[0] = n
@@ -540,19 +512,11 @@ def advance(
                 column_thickness(
                     x, y, volume, smoothing, cell_start, x_min, y_min, cs, n_cx, n_cy, thickness
                 )
-                g1x, g1y, mob1, _, _ = _surface(
+                u1x, u1y, _, _, _, _, _ = _lubrication(
                     x, y, volume, thickness, smoothing, temp, cells,
                     elevation, grad_x, grad_y, tx0, ty0, tdx, well_balanced, correct, adjoint,
                     rheology, density, gravity, mu0, tau0, viscosity_law, yield_law, nm,
                 )  # fmt: skip
-                u1x = -mob1 * g1x
-                u1y = -mob1 * g1y
-                if nm[NM_VISCOSITY_SMOOTHING] > 0.0:
-                    u1x, u1y = smooth_velocity(
-                        x, y, volume, thickness, smoothing, u1x, u1y,
-                        cell_start, x_min, y_min, cs, n_cx, n_cy,
-                        nm[NM_VISCOSITY_SMOOTHING], np.empty(n), np.empty(n),
-                    )  # fmt: skip
                 ux = 0.5 * (u0x + u1x)
                 uy = 0.5 * (u0y + u1y)
                 x = x0 + dt * ux
@@ -566,7 +530,7 @@ def advance(
                 y = y + py
         else:
             ic[IC_STEPS] += 1
-        ex, ey = _emit(
+        ex, ey = emit_particles(
             t, t + dt, x, y, vent_times, vent_rates, vent_offsets, vent_geometry, backlog,
             requested, cand_x, cand_y, cand_next, particle_volume, emit_pad,
         )  # fmt: skip
