@@ -8,8 +8,11 @@ rheology's mobility, optionally smoothed by the viscosity kernel; (5) an explici
 (Euler or Heun) of adaptive length ``dt = min(C_adv l/|u|, C_diff l^2/D)``; (6) vents
 emit the particles now due. The effects a scene asks for (:class:`lavahazard.effects.Effects`)
 add their work between (4) and (5): heat loss and exchange, temperature-dependent
-viscosity, freezing into the terrain. The driver is Python; every loop over particles
-is a Numba kernel of :mod:`lavahazard.sph` or :mod:`lavahazard.physics`.
+viscosity, freezing into the terrain. The explicit integrators take whole steps in one
+compiled loop (:mod:`lavahazard.sph.explicit`), which :meth:`SPHSolver.advance` calls once
+for many steps; the implicit integrator's steps are driven from here, each loop over
+particles or cells a Numba kernel of :mod:`lavahazard.sph`, :mod:`lavahazard.physics` or
+:mod:`lavahazard.lubrication_grid`.
 """
 
 from __future__ import annotations

@@ -5,9 +5,10 @@ Python between them: each step removes the particles that left the raster or rea
 closed node, rebuilds the cell list, sums the heights, takes the free-surface gradient and
 the rheology's mobility, chooses ``dt = min(C_adv l/(3|u|), C_diff l^2/D)``, applies the
 scene's effects (heat loss, heat exchange, freezing into the terrain), moves the particles
-(Euler, or Heun's predictor-corrector) and emits the particles the vents owe. A step of a
-hundred particles costs a few microseconds here; the same step driven from Python costs a
-few hundred, in the calls between its kernels (``benchmarks/bench_ten_days.py``).
+(Euler, or Heun's predictor-corrector) and emits the particles the vents owe. Python is
+entered once for many steps, so a small scene pays for its kernels' work only: a step of about
+80 particles costs 43 us, seven times less than the same kernels called from Python one by one
+(``benchmarks/bench_ten_days.py``, docs/performance.md).
 
 Effects are chosen in Python and frozen into the compiled code: an effect's inputs are
 ``None`` when the scene does not ask for it, and Numba removes the branches that test
