@@ -857,7 +857,7 @@ class SPHSolver:
             self.temperature,
         )  # fmt: skip
         if fx.crust:
-            crust = np.array([lava.crust_cover, lava.crust_cover_decay])
+            crust = self._explicit_constants()["crust"]
             cool(*args, self.t - self.born, np.hypot(ux, uy), crust)
         else:
             cool(*args)
@@ -875,39 +875,18 @@ class SPHSolver:
             frozen |= mob <= 0.0
         if not frozen.any():
             return extra
-        from .sph.deposition import deposit_particles
+        from .sph.deposition import freeze_into_terrain
+        from .sph.terrain_sampling import GRADIENT_SCHEMES
 
         ta = self.terrain
-        before = self.deposit.copy()
-        r0, r1, c0, c1 = deposit_particles(
-            self.x[frozen],
-            self.y[frozen],
-            self.volume[frozen],
-            self.smoothing[frozen],
-            ta.x0,
-            ta.y0,
-            ta.dx,
-            self.deposit,
-        )
-        ta.elevation[r0:r1, c0:c1] += self.deposit[r0:r1, c0:c1] - before[r0:r1, c0:c1]
-        self._update_gradient(r0, r1, c0, c1)
+        freeze_into_terrain(
+            self.x[frozen], self.y[frozen], self.volume[frozen], self.smoothing[frozen],
+            ta.elevation, self.grad_x, self.grad_y, self.deposit, ta.x0, ta.y0, ta.dx,
+            GRADIENT_SCHEMES[self.numerics.terrain_gradient],
+        )  # fmt: skip
         self.solidified_volume += float(self.volume[frozen].sum())
         self.counters.extra["n_frozen"] = self.counters.extra.get("n_frozen", 0) + int(frozen.sum())
         return self._keep(~frozen, extra)
-
-    def _update_gradient(self, r0, r1, c0, c1, pad=2):
-        """Recompute the terrain gradient around a changed window of nodes."""
-        ta = self.terrain
-        n_rows, n_cols = ta.elevation.shape
-        R0, R1 = max(r0 - pad, 0), min(r1 + pad, n_rows)
-        C0, C1 = max(c0 - pad, 0), min(c1 + pad, n_cols)
-        gx, gy = terrain_gradient(ta.elevation[R0:R1, C0:C1], ta.dx, self.numerics.terrain_gradient)
-        a0 = 1 if R0 > 0 else 0
-        a1 = (R1 - R0) - (1 if R1 < n_rows else 0)
-        b0 = 1 if C0 > 0 else 0
-        b1 = (C1 - C0) - (1 if C1 < n_cols else 0)
-        self.grad_x[R0 + a0 : R0 + a1, C0 + b0 : C0 + b1] = gx[a0:a1, b0:b1]
-        self.grad_y[R0 + a0 : R0 + a1, C0 + b0 : C0 + b1] = gy[a0:a1, b0:b1]
 
     # -- a step ------------------------------------------------------------------------
     def prepare(self):
@@ -1016,7 +995,7 @@ class SPHSolver:
             taken += 1
 
     def _explicit_constants(self):
-        """The compiled loop's inputs that do not change during a run (built once)."""
+        """The compiled kernels' inputs that do not change during a run (built once)."""
         if getattr(self, "_explicit_args", None) is not None:
             return self._explicit_args
         from .physics.viscosity import EXPONENTIAL, VFT

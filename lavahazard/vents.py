@@ -159,16 +159,20 @@ class VentEmitter:
         self.candidates_next = np.zeros(k, dtype=np.intp)
         self.candidates_filled = np.zeros(k, dtype=np.intp)
 
-    def top_up(self, k: int, need: int = 1) -> None:
+    def top_up(self, k: int, need: int = 1, ahead: bool = True) -> None:
         """Make vent ``k``'s queue hold candidates for at least ``need`` particles.
 
         The unused ones move to the front and new ones, drawn in order, follow them: the
         points a vent gets are one sequence of its generator, however the queue is refilled.
+        ``ahead`` draws a whole :data:`CANDIDATE_BLOCK` (the compiled loop, which draws nothing
+        else from the generator); without it exactly ``need``, so that the generator's other
+        draws (the implicit step's :meth:`lavahazard.solver.SPHSolver._follow_supply`) keep
+        their place in its sequence.
         """
         vent = self.vents[k]
         first, last = self.candidates_next[k], self.candidates_filled[k]
         left = last - first
-        size = max(CANDIDATE_BLOCK, need)
+        size = max(CANDIDATE_BLOCK, need) if ahead else max(need, left)
         if size > self.candidates_x.shape[1]:
             grow = (len(self.vents), size, self.n_candidates)
             for name in ("candidates_x", "candidates_y"):
@@ -229,7 +233,7 @@ class VentEmitter:
             dv = vent.volume_between(t0, t1)
             due = int(math.floor((self.backlog[k] + dv) / self.particle_volume * (1.0 + 1e-12)))
             if due > self.candidates_filled[k] - self.candidates_next[k]:
-                self.top_up(k, due)
+                self.top_up(k, due, ahead=False)
         times, rates, offsets = self.curves()
         return _emission.emit_particles(
             float(t0), float(t1), np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64),

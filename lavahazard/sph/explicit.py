@@ -31,7 +31,7 @@ from ..physics.thermal import cool
 from ..physics.viscosity import viscosity_at_temperature, yield_strength_at_temperature
 from .conduction import conduct_steps
 from .density import column_thickness
-from .deposition import deposit_particles
+from .deposition import freeze_into_terrain
 from .emission import emit_particles, erupts_after, rate_at, volume_between
 from .motion import (
     inertial_velocity,
@@ -41,7 +41,7 @@ from .motion import (
     surface_gradient,
 )
 from .neighbours import cell_list_arrays
-from .terrain_sampling import gradient_window, outside_mask, sample_terrain
+from .terrain_sampling import outside_mask, sample_terrain
 
 # Status of :func:`advance` (``status`` of its result).
 REACHED = 0  #: ``t_end`` reached
@@ -150,37 +150,6 @@ def _lubrication(
             nm[NM_VISCOSITY_SMOOTHING], np.empty(n), np.empty(n),
         )  # fmt: skip
     return vx, vy, gx, gy, mob, px, py
-
-
-@nb.njit(**JIT)
-def _deposit(x, y, volume, smoothing, elevation, grad_x, grad_y, deposit, tx0, ty0, tdx, scheme):
-    """Freeze particles into the terrain: deposit, elevation and its gradient around them."""
-    n_rows, n_cols = deposit.shape
-    # the nodes the deposit can touch (deposit_particles' windows), copied before it adds
-    r_lo, r_hi, c_lo, c_hi = n_rows, 0, n_cols, 0
-    for j in range(x.shape[0]):
-        l = smoothing[j]
-        c_lo = min(c_lo, max(int(np.floor((x[j] - l - tx0) / tdx)), 0))
-        c_hi = max(c_hi, min(int(np.ceil((x[j] + l - tx0) / tdx)) + 1, n_cols))
-        r_lo = min(r_lo, max(int(np.floor((y[j] - l - ty0) / tdx)), 0))
-        r_hi = max(r_hi, min(int(np.ceil((y[j] + l - ty0) / tdx)) + 1, n_rows))
-    # a particle whose kernel reaches no node gives its volume to the nearest one
-    r_lo, c_lo = max(min(r_lo, n_rows - 1), 0), max(min(c_lo, n_cols - 1), 0)
-    r_hi, c_hi = min(max(r_hi, r_lo + 1), n_rows), min(max(c_hi, c_lo + 1), n_cols)
-    for j in range(x.shape[0]):
-        cc = min(max(int(round((x[j] - tx0) / tdx)), 0), n_cols - 1)
-        rr = min(max(int(round((y[j] - ty0) / tdx)), 0), n_rows - 1)
-        r_lo, r_hi = min(r_lo, rr), max(r_hi, rr + 1)
-        c_lo, c_hi = min(c_lo, cc), max(c_hi, cc + 1)
-    before = deposit[r_lo:r_hi, c_lo:c_hi].copy()
-    win = deposit_particles(x, y, volume, smoothing, tx0, ty0, tdx, deposit)
-    for r in range(win[0], win[1]):
-        for c in range(win[2], win[3]):
-            elevation[r, c] += deposit[r, c] - before[r - r_lo, c - c_lo]
-    # the gradient changes at the deposit's nodes and one ring around them
-    gradient_window(
-        elevation, tdx, scheme, win[0] - 1, win[1] + 1, win[2] - 1, win[3] + 1, grad_x, grad_y
-    )
 
 
 @nb.njit(**JIT)
@@ -473,7 +442,7 @@ def advance(
                 if rheology == 1:
                     frozen |= mob <= 0.0
                 if frozen.any():
-                    _deposit(
+                    freeze_into_terrain(
                         x[frozen], y[frozen], volume[frozen], smoothing[frozen],
                         elevation, grad_x, grad_y, deposit, tx0, ty0, tdx, scheme,
                     )  # fmt: skip
