@@ -3,11 +3,14 @@
 Thickness at nodes, its running maximum, arrival times, snapshots.
 
 The particles are interpolated at the nodes with their own Poly6 kernels
-(:mod:`lavahazard.sph.interpolation`) whenever the driver records: at every step by
-default (``[output] record_interval = 0``), else at least every ``record_interval``
-seconds, and always at each snapshot time and at the end. The arrival time of a node
-is the first recorded time its thickness reaches the threshold, so it is late by at
-most one recording interval (one step when recording every step).
+(:mod:`lavahazard.sph.interpolation`) whenever the driver records: by default
+(``[output] record_interval = 0``) whenever a particle may have moved ``record_travel``
+raster spacings (half of one) since the last record, every step with ``record_travel = 0``,
+else at least every ``record_interval`` seconds; and always at each snapshot time and at
+the end. The arrival time of a node is the first recorded time its thickness reaches the
+threshold, so it is late by at most the gap between that record and the one before:
+:attr:`GridRecorder.arrival_resolution` is the largest such gap of any node, the accuracy of
+the arrival-time map (a front moving at ``u`` crosses half a raster cell in it).
 """
 
 from __future__ import annotations
@@ -46,6 +49,9 @@ class GridRecorder:
         self.snapshot_times = np.asarray(sorted(snapshot_times), dtype=float)
         self.snapshots = np.zeros((len(self.snapshot_times),) + shape)
         self.n_records = 0
+        #: the largest gap (s) between a node's arrival record and the record before it
+        self.arrival_resolution = 0.0
+        self._last_time = 0.0
         self._last_window = (0, 0, 0, 0)
         self.temperature = np.full(shape, np.nan) if temperature else None
         self.max_temperature = np.full(shape, np.nan) if temperature else None
@@ -124,7 +130,11 @@ class GridRecorder:
         mx = self.max_thickness[r_lo:r_hi, c_lo:c_hi]
         np.maximum(mx, h, out=mx)
         arr = self.arrival_time[r_lo:r_hi, c_lo:c_hi]
-        arr[(h >= self.threshold) & np.isnan(arr)] = t
+        new = (h >= self.threshold) & np.isnan(arr)
+        if new.any():
+            arr[new] = t
+            self.arrival_resolution = max(self.arrival_resolution, t - self._last_time)
+        self._last_time = t
         k = np.flatnonzero(np.isclose(self.snapshot_times, t, rtol=0.0, atol=1e-9 * max(1.0, t)))
         for i in k:
             self.snapshots[i] = self.thickness

@@ -710,7 +710,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
             default=0.0,
             unit="s",
             lo=0.0,
-            doc="Time between updates of the hazard maps; 0 updates them every step.",
+            doc="Time between updates of the hazard maps; 0 updates them as the lava moves "
+            "(see record_travel).",
+        ),
+        "record_travel": Key(
+            "float",
+            default=0.5,
+            unit="1",
+            lo=0.0,
+            hi=10.0,
+            doc="With record_interval = 0: the maps are updated whenever a particle may have "
+            "moved this many raster spacings since the last update (the arrival times are "
+            "then late by at most the time the lava takes to move that far); 0 updates them "
+            "every step.",
         ),
     },
 }
@@ -1095,11 +1107,15 @@ class OutputSection:
     thickness_threshold : float
         Thickness above which a node counts as reached (m).
     record_interval : float
-        Time between map updates (s); 0 for every step.
+        Time between map updates (s); 0 to update them as the lava moves.
+    record_travel : float
+        With ``record_interval = 0``: the largest distance, in raster spacings, a particle may
+        move between map updates; 0 for every step.
     """
 
     thickness_threshold: float = 0.1
     record_interval: float = 0.0
+    record_travel: float = 0.5
 
 
 _SECTION_CLASSES = {

@@ -241,6 +241,7 @@ def simulate(scenario, *, progress: bool = False, grid=None):
     )
     stops = sorted(set([*scenario.run.output_times, duration]))
     interval = float(outs.record_interval)
+    travel = float(outs.record_travel) * solver.terrain.dx
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -253,7 +254,7 @@ def simulate(scenario, *, progress: bool = False, grid=None):
         )
     try:
         with _interrupt_between_steps() as check_interrupt:
-            stop_reason = _run_loop(solver, recorder, stops, interval, bar, check_interrupt)
+            stop_reason = _run_loop(solver, recorder, stops, interval, bar, check_interrupt, travel)
     except SystemError as exc:
         # Ctrl-C while a Numba kernel runs surfaces as a SystemError caused by the KeyboardInterrupt
         if isinstance(exc.__cause__ or exc.__context__, KeyboardInterrupt):
@@ -265,14 +266,18 @@ def simulate(scenario, *, progress: bool = False, grid=None):
     return _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_start)
 
 
-def _run_loop(solver, recorder, stops, interval, bar, check_interrupt):
+def _run_loop(solver, recorder, stops, interval, bar, check_interrupt, travel=0.0):
     """Step the solver through the output times, recording as it goes.
 
-    Return the early-stop reason.
+    With ``interval > 0`` the maps are recorded every ``interval`` seconds; else whenever a
+    particle may have moved ``travel`` metres since the last record (every step if 0). Always
+    at each output time. Return the early-stop reason.
     """
     stop_reason = None
     recorder.record(0.0, solver)
+    solver.travelled = 0.0
     last_record = 0.0
+    by_travel = interval == 0.0 and travel > 0.0
     for stop in stops:
         tol_stop = 1e-9 * max(stop, 1.0)
         while solver.t < stop - tol_stop:
@@ -280,15 +285,23 @@ def _run_loop(solver, recorder, stops, interval, bar, check_interrupt):
             t_end, tol, min_cap = stop, tol_stop, 0.0
             if interval > 0.0 and last_record + interval < stop:
                 t_end, tol, min_cap = last_record + interval, 1e-12 * stop, 1e-12 * stop
+            every_step = interval == 0.0 and not by_travel
             solver.advance(
-                t_end, tol=tol, min_cap=min_cap, max_steps=1 if interval == 0.0 else CHUNK_STEPS
-            )
+                t_end, tol=tol, min_cap=min_cap, max_steps=1 if every_step else CHUNK_STEPS,
+                max_travel=travel if by_travel else math.inf,
+            )  # fmt: skip
             check_interrupt()
             at_stop = solver.t >= stop - tol_stop
             if at_stop:
                 solver.t = stop  # land exactly on the output time
-            if interval == 0.0 or at_stop or solver.t >= last_record + interval - 1e-12 * stop:
+            if (
+                every_step
+                or at_stop
+                or (by_travel and solver.travelled >= travel)
+                or (interval > 0.0 and solver.t >= last_record + interval - 1e-12 * stop)
+            ):
                 recorder.record(solver.t, solver)
+                solver.travelled = 0.0
                 last_record = solver.t
             if bar is not None:
                 bar.update(solver.t - bar.n)
@@ -349,6 +362,8 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
         "dt_max_s": c.dt_max,
         "n_records": recorder.n_records,
         "record_interval_s": interval,
+        "record_travel_m": float(scenario.output.record_travel) * ta.dx if interval == 0.0 else 0.0,
+        "arrival_time_resolution_s": recorder.arrival_resolution,
         "thickness_threshold_m": recorder.threshold,
         "particle_spacing_m": solver.numerics.particle_spacing,
         "particle_volume_m3": solver.numerics.particle_volume,

@@ -301,6 +301,9 @@ class SPHSolver:
         self.solidified_volume = 0.0
         self.deposit = np.zeros(terrain.elevation.shape) if fx.solidification else None
         self.at_rest = False
+        # how far any particle may have moved since the caller last reset it (m): the sum of
+        # each step's largest displacement (see advance's ``max_travel``)
+        self.travelled = 0.0
         self.reynolds = {"max": 0.0, "share_time": 0.0}
         self.cells = None
         self._mu = np.array([lava.viscosity], dtype=np.float64)
@@ -948,9 +951,11 @@ class SPHSolver:
                 self.ux, self.uy = ux, uy
                 self.x = self.x + dt * ux
                 self.y = self.y + dt * uy
+                self.travelled += dt * math.sqrt(float(np.max(ux * ux + uy * uy)))
             if self.numerics.min_separation > 0.0 and self.n:
                 self.x = self.x + px
                 self.y = self.y + py
+                self.travelled += math.sqrt(float(np.max(px * px + py * py)))
         else:
             self.counters.n_steps += 1
         new_x, new_y = self.emitter.emit(self.t, self.t + dt, self.x, self.y)
@@ -966,31 +971,42 @@ class SPHSolver:
         return dt
 
     def advance(self, t_end: float, *, tol: float = 0.0, min_cap: float = 0.0,
-                max_steps: int = 1 << 62) -> None:  # fmt: skip
+                max_steps: int = 1 << 62, max_travel: float = math.inf) -> None:  # fmt: skip
         """Step until ``t_end`` (s), within ``tol`` (s), ``max_steps`` steps at most.
 
         Each step is capped at ``max(t_end - t, min_cap)``; the run also stops when nothing is
-        left to move (:meth:`stop_reason`). The explicit integrators take these steps in one
-        compiled loop (:func:`lavahazard.sph.explicit.advance`); the implicit one step by step.
+        left to move (:meth:`stop_reason`), and after the step at which :attr:`travelled` (the
+        sum of each step's largest particle displacement since the caller reset it, m) reaches
+        ``max_travel``. The explicit integrators take these steps in one compiled loop
+        (:func:`lavahazard.sph.explicit.advance`); the implicit one step by step.
         :meth:`prepare` must have been called at the current positions.
         """
         if self.numerics.integrator == "implicit":
-            self.advance_by_steps(t_end, tol=tol, min_cap=min_cap, max_steps=max_steps)
+            self.advance_by_steps(
+                t_end, tol=tol, min_cap=min_cap, max_steps=max_steps, max_travel=max_travel
+            )
             return
         t_wall = _time.perf_counter()
         with threads_for(self.n):
-            self._advance_explicit(t_end, tol, min_cap, max_steps)
+            self._advance_explicit(t_end, tol, min_cap, max_steps, max_travel)
         self.counters.wall_time_s += _time.perf_counter() - t_wall
 
-    def advance_by_steps(self, t_end: float, *, tol: float = 0.0, min_cap: float = 0.0,
-                         max_steps: int = 1 << 62) -> None:  # fmt: skip
+    def advance_by_steps(
+        self, t_end: float, *, tol: float = 0.0, min_cap: float = 0.0, max_steps: int = 1 << 62,
+        max_travel: float = math.inf,
+    ) -> None:  # fmt: skip
         """:meth:`advance`, one :meth:`step` at a time (the implicit integrator's way).
 
         The explicit integrators give the same steps either way; tests that check the state
         after every step (``tests/stability``) run them so.
         """
         taken = 0
-        while self.t < t_end - tol and taken < max_steps and not self.stopped():
+        while (
+            self.t < t_end - tol
+            and taken < max_steps
+            and self.travelled < max_travel
+            and not self.stopped()
+        ):
             self.step(max(t_end - self.t, min_cap))
             taken += 1
 
@@ -1050,7 +1066,7 @@ class SPHSolver:
         )
         return self._explicit_args
 
-    def _advance_explicit(self, t_end, tol, min_cap, max_steps):
+    def _advance_explicit(self, t_end, tol, min_cap, max_steps, max_travel=math.inf):
         """Euler or Heun steps in the compiled loop, until ``t_end`` (s) or ``max_steps``."""
         from .sph import explicit as ex
 
@@ -1067,6 +1083,7 @@ class SPHSolver:
         fc[ex.FC_SOLIDIFIED] = self.solidified_volume
         fc[ex.FC_RE_MAX] = self.reynolds["max"]
         fc[ex.FC_RE_SHARE_TIME] = self.reynolds["share_time"]
+        fc[ex.FC_TRAVEL] = self.travelled
         info = np.zeros(8)
         times, rates, offsets = em.curves()
         geometry = em.geometry()
@@ -1092,7 +1109,7 @@ class SPHSolver:
                 a["viscosity_law"], a["yield_law"], a["cooling"], a["crust"], a["heat_kappa"],
                 a["inertia"],
                 self.t, t_end, tol, min_cap, max_steps - (int(ic[ex.IC_STEPS]) - steps0),
-                ic, fc, info,
+                max_travel, ic, fc, info,
             )  # fmt: skip
             (self.x, self.y, self.volume, self.thickness, self.smoothing, self.ux, self.uy,
              temperature, born, cells, self.t, status, self.at_rest) = res  # fmt: skip
@@ -1115,6 +1132,7 @@ class SPHSolver:
         self.emitted_volume = float(fc[ex.FC_EMITTED])
         self.outflow_volume = float(fc[ex.FC_OUTFLOW])
         self.solidified_volume = float(fc[ex.FC_SOLIDIFIED])
+        self.travelled = float(fc[ex.FC_TRAVEL])
         r = self.reynolds
         if fc[ex.FC_RE_MAX] > r["max"]:
             r.update(

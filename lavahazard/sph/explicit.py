@@ -48,6 +48,7 @@ REACHED = 0  #: ``t_end`` reached
 STEP_LIMIT = 1  #: ``max_steps`` steps taken
 STOPPED = 2  #: no lava left to move (none, or all at rest) and no vent erupting
 NEED_CANDIDATES = 3  #: a vent's candidate queue cannot cover the next step (``info[0:2]``)
+TRAVELLED = 4  #: the lava may have moved ``max_travel`` since the travel counter was reset
 NON_FINITE = -1  #: a velocity is not finite
 DT_COLLAPSE = -2  #: the step fell below its floor (``info`` says where)
 RUNAWAY = -3  #: a speed beyond any physical bound (``info``: speed, bound, x, y, thickness)
@@ -63,10 +64,10 @@ RUNAWAY_FACTOR = 1.0e4
 IC_STEPS, IC_PARTICLE_STEPS, IC_ADVECTIVE, IC_DIFFUSIVE, IC_CAPPED, IC_FROZEN = range(6)
 (
     FC_DT_MIN, FC_DT_MAX, FC_DT_LAST, FC_EMITTED, FC_OUTFLOW, FC_SOLIDIFIED,
-    FC_RE_MAX, FC_RE_T, FC_RE_X, FC_RE_Y, FC_RE_H, FC_RE_SPEED, FC_RE_SHARE_TIME,
-) = range(13)  # fmt: skip
+    FC_RE_MAX, FC_RE_T, FC_RE_X, FC_RE_Y, FC_RE_H, FC_RE_SPEED, FC_RE_SHARE_TIME, FC_TRAVEL,
+) = range(14)  # fmt: skip
 N_INT_COUNTERS = 6
-N_FLOAT_COUNTERS = 13
+N_FLOAT_COUNTERS = 14
 
 # Entries of the numerics array ``nm`` of :func:`advance`.
 (
@@ -248,7 +249,7 @@ def advance(
     nm, well_balanced, correct, adjoint, heun,
     rheology, density, gravity, mu0, tau0,
     viscosity_law, yield_law, cooling, crust, heat_kappa, inertia,
-    t, t_end, tol, min_cap, max_steps, ic, fc, info,
+    t, t_end, tol, min_cap, max_steps, max_travel, ic, fc, info,
 ):  # fmt: skip
     """Explicit steps from ``t`` until ``t_end`` (s), ``max_steps`` of them at most.
 
@@ -312,6 +313,11 @@ def advance(
         Start, end (s), the tolerance within which ``t_end`` counts as reached, and the
         shortest step the end may cap (s).
     max_steps : int
+    max_travel : float
+        The loop stops (status :data:`TRAVELLED`) after the step at which the travel counter
+        ``fc[FC_TRAVEL]`` reaches this (m). Each step adds its largest particle displacement
+        (``dt |u|`` and the separation push), so the counter bounds how far any particle has
+        moved since the caller reset it.
     ic, fc : ndarray
         Counters (``IC_*``, ``FC_*``).
     info : ndarray of float, shape (8,)
@@ -495,9 +501,12 @@ def advance(
                 ux, uy = vx, vy
                 x = x + dt * vx
                 y = y + dt * vy
+            if n:
+                fc[FC_TRAVEL] += dt * math.sqrt(np.max(ux * ux + uy * uy))
             if nm[NM_MIN_SEPARATION] > 0.0 and n:
                 x = x + px
                 y = y + py
+                fc[FC_TRAVEL] += math.sqrt(np.max(px * px + py * py))
         else:
             ic[IC_STEPS] += 1
         ex, ey = emit_particles(
@@ -529,5 +538,8 @@ def advance(
             vent_times, vent_rates, vent_offsets, t
         ):
             status = STOPPED
+            break
+        if fc[FC_TRAVEL] >= max_travel:
+            status = TRAVELLED
             break
     return x, y, volume, thickness, smoothing, ux, uy, temp, bn, cells, t, status, at_rest
