@@ -106,6 +106,29 @@ def test_grid_implicit_cooling_lava_runs_as_far_as_explicit():
     assert runs["implicit"] == pytest.approx(runs["euler"], rel=0.15)
 
 
+@pytest.mark.parametrize(("spacing", "duration"), [(2.0, 600.0), (4.0, 1800.0)])
+def test_grid_implicit_vent_holds_what_explicit_steps_hold(spacing, duration):
+    """Constant flux, 10 m3/s: the lava within 10 m of the vent within 10 % of explicit Euler's.
+
+    Each grid step places the particles it emits where its solve took the vent's supply; moved
+    from the vent point by the step's displacement there (which a diverging flow cancels under
+    a kernel), a step's eruption stayed piled on the vent: 1 018 against 630 m3 at 4 m.
+    """
+    held = {}
+    for integrator in ("euler", "implicit"):
+        sc = lh.Scenario.from_toml(ROOT / "scenarios" / "huppert_constant_flux.toml")
+        sc = sc.with_overrides([
+            f"run.duration={duration}", "run.output_times=[]",
+            f"numerics.particle_spacing={spacing}", f"numerics.integrator={integrator}",
+        ])  # fmt: skip
+        ds = lh.simulate(sc)
+        x, y = np.meshgrid(ds.x.values, ds.y.values)
+        near = np.hypot(x - 250.0, y - 250.0) <= 10.0
+        held[integrator] = float(ds.lava_thickness.values[near].sum()) * 2.5**2
+        assert ds.attrs["volume_error"] <= 1e-12
+    assert held["implicit"] == pytest.approx(held["euler"], rel=0.10)
+
+
 @pytest.mark.slow
 def test_grid_implicit_constant_volume_at_2m_takes_long_steps():
     """The grid solve at 2 m (default tolerance 0.1): fronts within 3 % (measured +0.26 / +0.03
