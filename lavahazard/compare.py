@@ -8,31 +8,33 @@ every area is a node count times the cell area (each node stands for the cell ar
 - hit rate ``area(sim ∩ obs) / area(obs)``,
 - false-alarm rate ``area(sim − obs) / area(sim)`` (simulated outside the observed).
 
-Polygons are rasterised by testing node centres (a node strictly inside the polygon is
-lava, :func:`shapely.contains_xy`); raster masks on another grid are resampled onto the
-simulated nodes by nearest neighbour. Reprojection is not done: both must be in the same
-CRS, which is checked when both CRSs are known.
+Vector outlines are read with pyogrio (GDAL/OGR: GeoPackage, shapefile, GeoJSON, KML, ...)
+and reprojected into the simulation's CRS with pyproj; a file without a CRS is taken to
+be in the simulation's CRS, with a warning. Polygons are rasterised by testing node centres
+(a node strictly inside the polygon is lava, :func:`shapely.contains_xy`); raster masks on
+another grid are resampled onto the simulated nodes by nearest neighbour, and must be in
+the simulation's CRS (checked when both CRSs are known).
 
-Vector inputs need the ``geo`` extra (``pyshp`` and ``shapely``).
+Vector inputs need the ``geo`` extra (``pyogrio`` and ``shapely``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import warnings
 from pathlib import Path
 
 import numpy as np
+import pyproj
 import xarray as xr
 
+from ._optional import require
 from .errors import LavaHazardError, LavaHazardWarning, TerrainError
 
 __all__ = ["FootprintError", "FootprintFit", "footprint_fit", "observed_mask", "rasterize_geometry"]
 
 _SIMULATED_VARIABLES = ("max_lava_thickness", "lava_thickness")
-_VECTOR_SUFFIXES = (".shp", ".geojson", ".json")
 _RASTER_SUFFIXES = (".asc", ".nc")
 
 
@@ -102,6 +104,7 @@ def footprint_fit(
     *,
     threshold: float = 0.1,
     observed_variable: str | None = None,
+    observed_layer: str | None = None,
 ) -> FootprintFit:
     """Score a simulated lava footprint against a mapped (observed) one.
 
@@ -114,7 +117,8 @@ def footprint_fit(
     observed : str, os.PathLike, shapely geometry or xarray.DataArray
         The mapped footprint:
 
-        - ``.shp`` (pyshp) or ``.geojson`` / ``.json`` file of polygons (their union is used);
+        - any vector file GDAL/OGR reads (GeoPackage, shapefile, GeoJSON, KML, ...), through
+          pyogrio: the union of its polygons, reprojected into the simulation's CRS;
         - ``.asc`` or ``.nc`` raster mask: nonzero and finite values are lava;
         - a shapely (multi)polygon;
         - a DataArray mask (bool, or nonzero and finite = lava) on ``(y, x)``.
@@ -126,6 +130,8 @@ def footprint_fit(
         boolean ``simulated``.
     observed_variable : str, optional
         Variable of a ``.nc`` mask; by default its only variable on ``(y, x)``.
+    observed_layer : str, optional
+        Layer of a vector file; by default its only layer.
 
     Returns
     -------
@@ -136,15 +142,17 @@ def footprint_fit(
     ------
     FootprintError
         If a file is missing or malformed, the observed footprint covers no node of the
-        simulated grid, the grids are not regular, or the CRSs differ.
-    ImportError
-        If a vector input needs pyshp / shapely and they are not installed.
+        simulated grid, the grids are not regular, a raster mask is in another CRS, or a
+        vector file has several layers and none is named.
+    MissingDependencyError
+        If a vector input needs pyogrio / shapely (the ``geo`` extra) and they are missing.
 
     Warns
     -----
     LavaHazardWarning
         If part of the observed footprint lies outside the simulated grid (that part is
-        ignored, which raises the hit rate).
+        ignored, which raises the hit rate), or if a vector file has no CRS while the
+        simulation has one (its coordinates are then taken to be in the simulation's CRS).
 
     Examples
     --------
@@ -167,7 +175,9 @@ def footprint_fit(
     dx = _spacing("simulated", "x", x)
     dy = _spacing("simulated", "y", y)
     cell_area = dx * dy
-    obs = observed_mask(observed, x=x, y=y, crs=sim_crs, variable=observed_variable)
+    obs = observed_mask(
+        observed, x=x, y=y, crs=sim_crs, variable=observed_variable, layer=observed_layer
+    )
 
     sim_m = np.asarray(sim.values, dtype=bool)
     n_sim = int(np.count_nonzero(sim_m))
@@ -188,7 +198,13 @@ def footprint_fit(
 
 
 def observed_mask(
-    observed, *, x, y, crs: str | None = None, variable: str | None = None
+    observed,
+    *,
+    x,
+    y,
+    crs: str | None = None,
+    variable: str | None = None,
+    layer: str | None = None,
 ) -> np.ndarray:
     """Bring an observed footprint onto grid nodes as a boolean mask.
 
@@ -201,9 +217,12 @@ def observed_mask(
     y : ndarray of float, shape (n_rows,)
         Node y coordinates of the target grid (m).
     crs : str, optional
-        CRS of the target grid; compared with the observed file's CRS when both are known.
+        CRS of the target grid: vector footprints in another CRS are reprojected into it;
+        raster masks must be in it.
     variable : str, optional
         Variable of a ``.nc`` mask.
+    layer : str, optional
+        Layer of a vector file holding several (GeoPackage, KML, ...).
 
     Returns
     -------
@@ -223,22 +242,19 @@ def observed_mask(
     elif isinstance(observed, (str, os.PathLike)):
         path = Path(observed)
         label = str(path)
-        suffix = path.suffix.lower()
-        if suffix not in _VECTOR_SUFFIXES + _RASTER_SUFFIXES:
-            raise FootprintError(
-                f"observed footprint {path}: unsupported file type {path.suffix!r}; give one of "
-                + ", ".join(_VECTOR_SUFFIXES + _RASTER_SUFFIXES)
-            )
-        if not path.is_file():
+        if not path.exists():
             raise FootprintError(f"observed footprint {path} does not exist")
-        if suffix in _VECTOR_SUFFIXES:
-            geom, file_crs = _read_shapefile(path) if suffix == ".shp" else _read_geojson(path)
-            _check_crs(file_crs, crs, label)
-            mask = rasterize_geometry(geom, x, y, label=label)
-        else:
-            raster, file_crs = _read_asc(path) if suffix == ".asc" else _read_nc(path, variable)
+        if path.suffix.lower() in _RASTER_SUFFIXES:
+            if path.suffix.lower() == ".asc":
+                raster, file_crs = _read_asc(path)
+            else:
+                raster, file_crs = _read_nc(path, variable)
             _check_crs(file_crs, crs, label)
             mask = _resample_raster(raster, x, y, label=label)
+        else:
+            geom, file_crs = _read_vector(path, layer)
+            geom = _to_crs(geom, file_crs, crs, label)
+            mask = rasterize_geometry(geom, x, y, label=label)
     elif hasattr(observed, "geom_type") and hasattr(observed, "bounds"):
         label = f"the observed {observed.geom_type}"
         mask = rasterize_geometry(observed, x, y, label=label)
@@ -425,88 +441,102 @@ def _resample_raster(da: xr.DataArray, x: np.ndarray, y: np.ndarray, *, label: s
 
 
 def _require_shapely():
-    try:
-        import shapely
-    except ImportError:  # pragma: no cover - exercised only without the geo extra
-        raise ImportError(
-            "comparing with a vector footprint needs shapely: pip install lavahazard[geo]"
-        ) from None
-    return shapely
+    return require("shapely", extra="geo", purpose="comparing with a vector footprint")
 
 
-def _read_shapefile(path: Path):
-    """Read the union of a shapefile's polygons, and the CRS of its ``.prj`` (or None)."""
-    _require_shapely()
-    try:
-        import shapefile
-    except ImportError:  # pragma: no cover - exercised only without the geo extra
-        raise ImportError(
-            "reading a .shp footprint needs pyshp: pip install lavahazard[geo]"
-        ) from None
-    import shapely.geometry
+def _read_vector(path: Path, layer: str | None):
+    """Read the union of a vector file's polygons with GDAL/OGR, and the file's CRS (or None).
 
+    pyogrio reads every format OGR reads (GeoPackage, shapefile, GeoJSON, KML, FlatGeobuf,
+    ...). The CRS is None where the file has none, or where OGR reports WGS 84 for
+    coordinates that are no longitudes and latitudes (a GeoJSON file without its legacy
+    ``crs`` member, written in projected metres).
+    """
+    shapely = _require_shapely()
+    pyogrio = require("pyogrio", extra="geo", purpose=f"reading the vector footprint {path}")
     try:
-        with shapefile.Reader(str(path)) as reader:
-            shapes = reader.shapes()
-    except (shapefile.ShapefileException, OSError, ValueError) as exc:
+        layers = [str(name) for name, _ in pyogrio.list_layers(path)]
+    except pyogrio.errors.DataSourceError as exc:
         raise FootprintError(
-            f"observed footprint {path} is not a readable shapefile: {exc}"
-        ) from exc
-    geoms = []
-    for k, shp in enumerate(shapes):
-        if shp.shapeType == shapefile.NULL:
-            continue
-        gi = shp.__geo_interface__
-        if gi["type"] not in ("Polygon", "MultiPolygon"):
+            f"observed footprint {path} is not a vector file GDAL/OGR reads: {exc}"
+        ) from None
+    if layer is None:
+        if len(layers) != 1:
             raise FootprintError(
-                f"observed footprint {path}: shape {k} is a {gi['type']}, expected polygons"
+                f"observed footprint {path} has {len(layers)} layers "
+                f"({', '.join(layers) or 'none'}): name one (--layer, observed_layer)"
             )
-        geoms.append(shapely.geometry.shape(gi))
-    if not geoms:
-        raise FootprintError(f"observed footprint {path} holds no polygon")
-    prj = path.with_suffix(".prj")
-    crs = prj.read_text().strip() if prj.is_file() else None
-    return _union(geoms), crs or None
-
-
-def _read_geojson(path: Path):
-    """Read the union of a GeoJSON file's polygons, and its legacy ``crs`` member (or None)."""
-    _require_shapely()
-    import shapely.geometry
-
+        layer = layers[0]
+    elif layer not in layers:
+        raise FootprintError(
+            f"observed footprint {path} has no layer {layer!r}; it has {', '.join(layers)}"
+        )
     try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FootprintError(f"observed footprint {path} is not readable GeoJSON: {exc}") from exc
-    if not isinstance(data, dict) or "type" not in data:
-        raise FootprintError(f"observed footprint {path} is not a GeoJSON object (no 'type')")
-    if data["type"] == "FeatureCollection":
-        geometries = [f.get("geometry") for f in data.get("features", [])]
-    elif data["type"] == "Feature":
-        geometries = [data.get("geometry")]
-    else:
-        geometries = [data]
+        meta, _, wkb, _ = pyogrio.raw.read(path, layer=layer, read_geometry=True)
+    except (pyogrio.errors.DataSourceError, pyogrio.errors.DataLayerError) as exc:
+        raise FootprintError(f"observed footprint {path} cannot be read: {exc}") from None
     geoms = []
-    for k, g in enumerate(geometries):
-        if g is None:
+    for k, g in enumerate(shapely.from_wkb(wkb) if wkb is not None else []):
+        if g is None or g.is_empty:
             continue
-        if g.get("type") not in ("Polygon", "MultiPolygon"):
-            raise FootprintError(
-                f"observed footprint {path}: geometry {k} is a {g.get('type')}, expected polygons"
-            )
-        try:
-            geoms.append(shapely.geometry.shape(g))
-        except (ValueError, TypeError, KeyError, IndexError) as exc:
-            raise FootprintError(
-                f"observed footprint {path}: geometry {k} is malformed: {exc}"
-            ) from exc
+        parts = shapely.get_parts(g) if g.geom_type == "GeometryCollection" else [g]
+        for part in parts:
+            if part.geom_type not in ("Polygon", "MultiPolygon"):
+                raise FootprintError(
+                    f"observed footprint {path}: feature {k} is a {part.geom_type}, "
+                    "expected polygons"
+                )
+            geoms.append(shapely.force_2d(part))
     if not geoms:
         raise FootprintError(f"observed footprint {path} holds no polygon")
-    crs = None
-    member = data.get("crs")
-    if isinstance(member, dict):
-        crs = (member.get("properties") or {}).get("name")
-    return _union(geoms), crs
+    geom = _union(geoms)
+    crs = meta.get("crs") or None
+    prj = path.with_suffix(".prj")
+    if crs is None and path.suffix.lower() == ".shp" and prj.is_file():
+        crs = prj.read_text().strip() or None  # OGR skips WKT 2 in a .prj; pyproj reads it
+    if crs is not None:
+        try:
+            c = pyproj.CRS.from_user_input(crs)
+        except pyproj.exceptions.CRSError as exc:
+            raise FootprintError(
+                f"observed footprint {path}: its CRS is unreadable: {exc}"
+            ) from None
+        xmin, ymin, xmax, ymax = geom.bounds
+        if c.is_geographic and (max(abs(xmin), abs(xmax)) > 360 or max(abs(ymin), abs(ymax)) > 90):
+            crs = None  # OGR's default WGS 84 for coordinates that are not degrees
+    return geom, crs
+
+
+def _to_crs(geom, file_crs: str | None, simulated_crs: str | None, label: str):
+    """Reproject a footprint geometry into the simulation's CRS, saying what was assumed."""
+    if simulated_crs is None:
+        return geom  # a synthetic terrain: its metres are the only frame there is
+    if file_crs is None:
+        warnings.warn(
+            f"observed footprint {label} has no CRS; its coordinates are taken to be in the "
+            f"simulation's CRS ({pyproj.CRS.from_user_input(simulated_crs).name})",
+            LavaHazardWarning,
+            stacklevel=4,
+        )
+        return geom
+    src = pyproj.CRS.from_user_input(file_crs)
+    dst = pyproj.CRS.from_user_input(simulated_crs)
+    if src.equals(dst, ignore_axis_order=True):
+        return geom
+    shapely = _require_shapely()
+    transformer = pyproj.Transformer.from_crs(src, dst, always_xy=True)
+
+    def forward(xy):
+        x, y = transformer.transform(xy[:, 0], xy[:, 1])
+        return np.column_stack([x, y])
+
+    out = shapely.transform(geom, forward)
+    if not np.all(np.isfinite(out.bounds)):
+        raise FootprintError(
+            f"observed footprint {label} cannot be reprojected from {src.name!r} to the "
+            f"simulation's {dst.name!r} (coordinates outside the projection's domain)"
+        )
+    return out
 
 
 def _union(geoms):
@@ -583,10 +613,6 @@ def _check_crs(observed_crs: str | None, simulated_crs: str | None, label: str) 
     if not observed_crs or not simulated_crs:
         return
     try:
-        import pyproj
-    except ImportError:  # pragma: no cover - pyproj comes with the geo extra
-        return
-    try:
         a = pyproj.CRS.from_user_input(observed_crs)
         b = pyproj.CRS.from_user_input(simulated_crs)
     except pyproj.exceptions.CRSError:
@@ -594,5 +620,5 @@ def _check_crs(observed_crs: str | None, simulated_crs: str | None, label: str) 
     if not a.equals(b, ignore_axis_order=True):
         raise FootprintError(
             f"observed footprint {label} is in CRS {a.name!r} but the simulation is in "
-            f"{b.name!r}; reproject the footprint first"
+            f"{b.name!r}; reproject the raster mask first (vector outlines are reprojected)"
         )

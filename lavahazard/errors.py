@@ -10,6 +10,7 @@ __all__ = [
     "TerrainError",
     "SolverError",
     "OutputError",
+    "MissingDependencyError",
     "LavaHazardWarning",
 ]
 
@@ -32,6 +33,10 @@ class SolverError(LavaHazardError, RuntimeError):
 
 class OutputError(LavaHazardError, OSError):
     """An output path cannot be written."""
+
+
+class MissingDependencyError(LavaHazardError, ImportError):
+    """An optional dependency is not installed; the message names the extra that brings it."""
 
 
 class LavaHazardWarning(UserWarning):

@@ -6,7 +6,7 @@ snake-case names with CF metadata. Every name a user can meet is defined here on
 
 from __future__ import annotations
 
-__all__ = ["LANDLAB_FIELDS", "VARIABLES", "variable_attrs"]
+__all__ = ["LANDLAB_FIELDS", "SINGLE_PRECISION", "VARIABLES", "variable_attrs"]
 
 #: Landlab node fields: name -> (units, doc)
 LANDLAB_FIELDS: dict[str, tuple[str, str]] = {
@@ -56,6 +56,28 @@ VARIABLES: dict[str, dict[str, str]] = {
     "failure_parameters": {"long_name": "drawn parameters of the failed member, JSON", "units": ""},
     "failure_attempts": {"long_name": "attempts before the member was recorded", "units": "1"},
 }
+
+#: Variables stored as float32 in files: thicknesses, temperatures, times after onset and
+#: probabilities, whose model error is far above float32's 6e-8 relative resolution (a
+#: 10-day arrival time to 0.06 s, a 10 m thickness to 1 µm). Coordinates, vent positions
+#: (UTM northings need float64 for centimetres) and the terrain elevation stay float64.
+SINGLE_PRECISION: frozenset[str] = frozenset(
+    {
+        "lava_thickness",
+        "max_lava_thickness",
+        "arrival_time",
+        "lava_thickness_snapshots",
+        "lava_temperature",
+        "max_surface_temperature",
+        "deposit_thickness",
+        "inundation_probability",
+        "arrival_probability",
+        "arrival_time_quantile",
+        "mean_thickness",
+        "max_thickness_quantile",
+        "vent_density",
+    }
+)
 
 
 def variable_attrs(name: str) -> dict[str, str]:

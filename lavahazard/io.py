@@ -18,6 +18,7 @@ import numpy as np
 import xarray as xr
 
 from .errors import OutputError
+from .fields import SINGLE_PRECISION
 
 __all__ = ["atomic_output", "COMPLEVEL", "check_output_path", "open_result", "write_netcdf"]
 
@@ -162,9 +163,12 @@ def write_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     -----
     Encoding, chosen here for every variable (stale encodings of a dataset read from a
     file are replaced): data variables with dimensions are zlib-compressed at level
-    :data:`COMPLEVEL`; floating-point variables are stored with their in-memory dtype
-    (float64 from the builder, so the round trip is exact) and ``_FillValue = NaN``;
-    coordinates get no ``_FillValue``. Engine ``netcdf4``, format ``NETCDF4``.
+    :data:`COMPLEVEL`; floating-point variables get ``_FillValue = NaN`` and are stored as
+    float32 when :data:`lavahazard.fields.SINGLE_PRECISION` names them (maps of thickness,
+    temperature, time after onset and probability: about half the file, for no loss the
+    model can see), else with their in-memory dtype (float64 from the builder: coordinates,
+    elevation and vent positions round-trip exactly); coordinates get no ``_FillValue``.
+    Engine ``netcdf4``, format ``NETCDF4``.
     """
     if not isinstance(ds, xr.Dataset):
         raise TypeError(f"write_netcdf needs an xarray.Dataset, got {type(ds).__name__}")
@@ -217,6 +221,8 @@ def _encoding(ds: xr.Dataset) -> dict[str, dict[str, object]]:
             e.update(zlib=True, complevel=COMPLEVEL)
         if np.issubdtype(var.dtype, np.floating):
             e["_FillValue"] = np.nan
+            if name in SINGLE_PRECISION:
+                e["dtype"] = "float32"
         enc[name] = e
     return enc
 

@@ -9,8 +9,9 @@ coordinates, grid mapping, units and provenance:
   eruption onset) and other 1-D coordinates (``quantile``, ``horizon``, ...);
 - one data variable per result array, its ``long_name`` / ``units`` / ``standard_name``
   taken from :data:`lavahazard.fields.VARIABLES` (an unregistered name is an error);
-- when the CRS is known, a grid-mapping variable ``spatial_ref`` (``crs_wkt``) that every
-  map variable names in its ``grid_mapping`` attribute;
+- when the CRS is known, a grid-mapping variable ``spatial_ref`` (``grid_mapping_name``,
+  the projection parameters, ``crs_wkt`` as WKT from pyproj) that every map variable names
+  in its ``grid_mapping`` attribute;
 - global ``Conventions``, ``title``, ``source``, ``history``, the scenario TOML text and the
   run statistics.
 
@@ -24,6 +25,7 @@ import numbers
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+import pyproj
 import xarray as xr
 
 from ._version import __version__
@@ -53,7 +55,16 @@ _COORD_ATTRS = {
         "units": "m",
         "axis": "Y",
     },
-    "time": {"long_name": "time after eruption onset", "units": "s"},
+    # Time since the eruption onset, an interval in s rather than "seconds since <date>":
+    # a hazard scenario's eruption has no calendar date, and a made-up epoch would put a
+    # false date into every CF tool. standard_name and axis make it the T axis for CF
+    # readers (cf-xarray, Panoply); xarray opens it as plain float seconds.
+    "time": {
+        "standard_name": "time",
+        "long_name": "time since eruption onset",
+        "units": "s",
+        "axis": "T",
+    },
 }
 
 
@@ -200,10 +211,9 @@ def grid_mapping_attrs(crs: str) -> dict[str, object]:
     Returns
     -------
     dict of str
-        With pyproj installed (it comes with the ``geo`` extra): the attributes of
-        ``pyproj.CRS(crs).to_cf()`` (``crs_wkt``, ``grid_mapping_name`` and the projection
-        parameters), plus ``spatial_ref`` holding the same WKT (read by GDAL). Without
-        pyproj: ``crs_wkt`` and ``spatial_ref`` holding ``crs`` as given.
+        The attributes of ``pyproj.CRS(crs).to_cf()``: ``grid_mapping_name``, the
+        projection parameters and ``crs_wkt`` (WKT 2), plus ``spatial_ref`` holding the
+        same WKT (GDAL reads it).
 
     Raises
     ------
@@ -212,10 +222,6 @@ def grid_mapping_attrs(crs: str) -> dict[str, object]:
     """
     if not isinstance(crs, str) or not crs.strip():
         raise ValueError(f"crs must be a non-empty WKT or authority string, got {crs!r}")
-    try:
-        import pyproj
-    except ImportError:
-        return {"crs_wkt": crs, "spatial_ref": crs}
     try:
         cf = pyproj.CRS.from_user_input(crs).to_cf()
     except pyproj.exceptions.CRSError as exc:

@@ -133,16 +133,106 @@ def test_shapefile_with_a_hole(tmp_path):
     check_box_fit(footprint_fit(simulated_thickness(), shp), n_obs=11)
 
 
-def test_shapefile_crs_is_checked(tmp_path):
-    pyproj = pytest.importorskip("pyproj")
-    sim = simulated_dataset(crs="EPSG:32740")
-    same = write_box_shapefile(
-        tmp_path / "same.shp", OBS_BOX, prj=pyproj.CRS(32740).to_wkt("WKT1_ESRI")
+# The same test grid placed in UTM 40S (Piton de la Fournaise), for the reprojection tests.
+E0, N0 = 368_000.0, 7_646_000.0
+
+
+def utm_dataset():
+    return build_dataset(
+        x=X + E0,
+        y=Y + N0,
+        crs="EPSG:32740",
+        data_vars={"max_lava_thickness": simulated_thickness().values},
     )
-    check_box_fit(footprint_fit(sim, same))
-    other = write_box_shapefile(tmp_path / "other.shp", OBS_BOX, prj=pyproj.CRS(32640).to_wkt())
-    with pytest.raises(FootprintError, match="other.shp.*40N.*reproject"):
-        footprint_fit(sim, other)
+
+
+def utm_box_in(crs, box=OBS_BOX, n=50):
+    """OBS_BOX shifted to UTM 40S, its edges densified, transformed to ``crs`` by pyproj."""
+    pyproj = pytest.importorskip("pyproj")
+    x0, y0, x1, y1 = box
+    t = np.linspace(0.0, 1.0, n, endpoint=False)
+    xs = np.concatenate([x0 + (x1 - x0) * t, np.full(n, x1), x1 - (x1 - x0) * t, np.full(n, x0)])
+    ys = np.concatenate([np.full(n, y0), y0 + (y1 - y0) * t, np.full(n, y1), y1 - (y1 - y0) * t])
+    tr = pyproj.Transformer.from_crs(32740, crs, always_xy=True)
+    u, v = tr.transform(xs + E0, ys + N0)
+    return shapely.Polygon(np.column_stack([u, v]))
+
+
+def write_vector(path, geom, crs, driver=None):
+    pyogrio = pytest.importorskip("pyogrio")
+    pyogrio.raw.write(
+        path, geometry=shapely.to_wkb([geom]), field_data=[], fields=[], crs=crs,
+        geometry_type="Polygon", driver=driver,
+    )  # fmt: skip
+    return path
+
+
+def test_shapefile_in_the_simulation_crs(tmp_path):
+    pyproj = pytest.importorskip("pyproj")
+    x0, y0, x1, y1 = OBS_BOX
+    box = (x0 + E0, y0 + N0, x1 + E0, y1 + N0)
+    for k, prj in enumerate((pyproj.CRS(32740).to_wkt("WKT1_ESRI"), pyproj.CRS(32740).to_wkt())):
+        same = write_box_shapefile(tmp_path / f"same{k}.shp", box, prj=prj)
+        check_box_fit(footprint_fit(utm_dataset(), same))
+
+
+@pytest.mark.parametrize(
+    "name, driver, crs",
+    [
+        ("flow.gpkg", None, "EPSG:4326"),  # GeoPackage in longitude / latitude
+        ("flow.kml", "KML", "EPSG:4326"),  # KML is always WGS 84
+        ("flow.geojson", None, "EPSG:4326"),
+        ("flow.shp", None, "EPSG:32640"),  # UTM 40N: the same zone, another false northing
+        ("flow.fgb", None, "EPSG:2975"),  # RGR92 / UTM 40S
+    ],
+)
+def test_vector_formats_are_reprojected(tmp_path, name, driver, crs):
+    path = write_vector(tmp_path / name, utm_box_in(crs), crs, driver=driver)
+    check_box_fit(footprint_fit(utm_dataset(), path))
+
+
+def test_vector_without_crs_is_taken_in_the_simulation_crs_with_a_warning(tmp_path):
+    x0, y0, x1, y1 = OBS_BOX
+    shp = write_box_shapefile(tmp_path / "flow.shp", (x0 + E0, y0 + N0, x1 + E0, y1 + N0))
+    with pytest.warns(LavaHazardWarning, match="flow.shp has no CRS.*UTM zone 40S"):
+        check_box_fit(footprint_fit(utm_dataset(), shp))
+
+
+def test_geojson_in_metres_without_crs_member_is_not_taken_for_degrees(tmp_path):
+    # RFC 7946 says WGS 84, and OGR reports it; coordinates in metres are not degrees
+    x0, y0, x1, y1 = OBS_BOX
+    ring = [[x0 + E0, y0 + N0], [x1 + E0, y0 + N0], [x1 + E0, y1 + N0], [x0 + E0, y1 + N0]]
+    path = tmp_path / "flow.geojson"
+    path.write_text(json.dumps({"type": "Polygon", "coordinates": [ring + ring[:1]]}))
+    with pytest.warns(LavaHazardWarning, match="has no CRS"):
+        check_box_fit(footprint_fit(utm_dataset(), path))
+
+
+def test_geopackage_with_several_layers_needs_a_layer_name(tmp_path):
+    path = write_vector(tmp_path / "flows.gpkg", utm_box_in("EPSG:32740"), "EPSG:32740")
+    pyogrio = pytest.importorskip("pyogrio")
+    far = shapely.box(E0 + 5000, N0 + 5000, E0 + 5100, N0 + 5100)
+    pyogrio.raw.write(
+        path, geometry=shapely.to_wkb([far]), field_data=[], fields=[], crs="EPSG:32740",
+        geometry_type="Polygon", layer="other", append=True,
+    )  # fmt: skip
+    with pytest.raises(FootprintError, match="flows.gpkg has 2 layers.*other"):
+        footprint_fit(utm_dataset(), path)
+    check_box_fit(footprint_fit(utm_dataset(), path, observed_layer="flows"))
+    with pytest.raises(FootprintError, match="no layer 'nope'"):
+        footprint_fit(utm_dataset(), path, observed_layer="nope")
+
+
+def test_raster_mask_in_another_crs_is_an_error(tmp_path):
+    pyproj = pytest.importorskip("pyproj")
+    mask = build_dataset(
+        x=X + E0, y=Y + N0, crs="EPSG:32640",
+        data_vars={"max_lava_thickness": simulated_thickness().fillna(0).values},
+    )  # fmt: skip
+    mask.to_netcdf(tmp_path / "mask.nc")
+    name = pyproj.CRS(32640).name
+    with pytest.raises(FootprintError, match=f"mask.nc.*{name}.*reproject the raster"):
+        footprint_fit(utm_dataset(), tmp_path / "mask.nc")
 
 
 def test_geojson_feature_collection_with_a_hole(tmp_path):
@@ -247,7 +337,8 @@ def test_footprint_partly_outside_the_grid_warns():
 def test_input_errors(tmp_path):
     with pytest.raises(FootprintError, match="missing.shp does not exist"):
         footprint_fit(simulated_thickness(), tmp_path / "missing.shp")
-    with pytest.raises(FootprintError, match=r"'\.kml'"):
+    (tmp_path / "flow.kml").write_text("not xml at all")
+    with pytest.raises(FootprintError, match="flow.kml is not a vector file GDAL/OGR reads"):
         footprint_fit(simulated_thickness(), tmp_path / "flow.kml")
     (tmp_path / "bad.geojson").write_text("{not json")
     with pytest.raises(FootprintError, match="bad.geojson"):
