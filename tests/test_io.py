@@ -9,6 +9,7 @@ import xarray as xr
 from xarray.backends import netCDF4_ as xr_netcdf4
 
 from lavahazard.errors import OutputError
+from lavahazard.fields import SINGLE_PRECISION
 from lavahazard.io import check_output_path, open_result, write_netcdf
 from lavahazard.maps import build_dataset
 
@@ -50,22 +51,39 @@ def result_dataset(crs="EPSG:32740"):
     )
 
 
-def test_round_trip_is_exact(tmp_path):
+def as_stored(ds):
+    """``ds`` with the variables the files hold in single precision cast to float32."""
+    out = ds.copy()
+    for name in ds.data_vars:
+        if name in SINGLE_PRECISION:
+            out[name] = ds[name].astype(np.float32, keep_attrs=True)
+    return out
+
+
+def test_round_trip_is_exact_at_the_stored_precision(tmp_path):
     ds = result_dataset()
     path = write_netcdf(ds, tmp_path / "run.nc")
     assert path == tmp_path / "run.nc"
     with xr.open_dataset(path) as back:
         back.load()
-        xr.testing.assert_identical(back, ds)
+        xr.testing.assert_identical(back, as_stored(ds))
     assert np.isnan(back["max_lava_thickness"].values[0, 0])
     assert back.attrs["restarted"] == 0
     assert back["spatial_ref"].attrs["crs_wkt"] == ds["spatial_ref"].attrs["crs_wkt"]
+    # float64 where the digits matter: coordinates, elevation, vent positions
+    for name in ("x", "y", "time", "topographic__elevation", "vent_x", "vent_y"):
+        assert back[name].dtype == np.float64, name
+        np.testing.assert_array_equal(back[name].values, ds[name].values)
+    # the maps to float32's resolution
+    np.testing.assert_allclose(
+        back["arrival_time"].values, ds["arrival_time"].values, rtol=2**-24, equal_nan=True
+    )
 
 
 def test_round_trip_without_crs_and_time(tmp_path):
     ds = build_dataset(x=X, y=Y, data_vars={"max_lava_thickness": np.zeros((Y.size, X.size))})
     write_netcdf(ds, tmp_path / "plain.nc")
-    xr.testing.assert_identical(open_result(tmp_path / "plain.nc"), ds)
+    xr.testing.assert_identical(open_result(tmp_path / "plain.nc"), as_stored(ds))
 
 
 def test_file_layout_follows_cf(tmp_path):
@@ -74,8 +92,9 @@ def test_file_layout_follows_cf(tmp_path):
         for c in ("x", "y", "time"):
             assert "_FillValue" not in nc[c].ncattrs()
         v = nc["max_lava_thickness"]
-        assert v.dtype == np.float64
+        assert v.dtype == np.float32
         assert np.isnan(v.getncattr("_FillValue"))
+        assert nc["topographic__elevation"].dtype == np.float64
         assert v.filters()["zlib"] and v.filters()["complevel"] == 4
         assert v.getncattr("grid_mapping") == "spatial_ref"
         assert nc["spatial_ref"].dimensions == ()
@@ -97,7 +116,7 @@ def test_rewriting_an_opened_result_is_exact(tmp_path):
     write_netcdf(ds, tmp_path / "a.nc")
     again = open_result(tmp_path / "a.nc")
     write_netcdf(again, tmp_path / "a.nc")  # overwrite the file it came from
-    xr.testing.assert_identical(open_result(tmp_path / "a.nc"), ds)
+    xr.testing.assert_identical(open_result(tmp_path / "a.nc"), as_stored(ds))
 
 
 def test_open_result_loads_and_closes(tmp_path):
@@ -234,3 +253,99 @@ def test_check_output_path_read_only_folder(tmp_path):
             check_output_path(ro / "out.nc")
     finally:
         ro.chmod(0o700)
+
+
+# --------------------------------------------------------------------------------------
+# Results that independent readers place on the map: GDAL (rasterio) and cf-xarray
+# --------------------------------------------------------------------------------------
+
+PLANE = """\
+[run]
+duration = 60.0
+output_times = [30.0, 60.0]
+
+[terrain]
+kind = "plane"
+shape = [41, 41]
+spacing = 10.0
+slope_deg = 5.0
+aspect_deg = 90.0
+crs = "EPSG:32740"
+
+[lava]
+viscosity = 1.0e3
+
+[[vents]]
+x = 120.0
+y = 200.0
+radius = 10.0
+effusion_rate = 3.0
+
+[numerics]
+particle_spacing = 5.0
+
+[ensemble]
+members = 3
+seed = 1
+
+[ensemble.sample]
+"vents.effusion_rate" = { dist = "uniform", low = 2.0, high = 4.0 }
+
+[ensemble.output]
+arrival_horizons = [30.0, 60.0]
+"""
+
+
+def assert_placed_by_gdal_and_cf(path, variables, *, has_time):
+    """GDAL and cf-xarray, reading the file on their own, find its CRS, axes and values."""
+    rasterio = pytest.importorskip("rasterio")
+    pytest.importorskip("cf_xarray")
+    pyproj = pytest.importorskip("pyproj")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # xarray opens the file without a warning
+        ds = xr.open_dataset(path).load()
+    x, y = ds["x"].values, ds["y"].values
+    dx = float(x[1] - x[0])
+    for name in variables:
+        with rasterio.open(f"netcdf:{path}:{name}") as src:
+            assert src.crs is not None and src.crs.to_epsg() == 32740, name
+            t = src.transform
+            # north-up: no rotation, the first row is the north row, pixels 10 m square
+            assert (t.a, t.b, t.d, t.e) == pytest.approx((dx, 0.0, 0.0, -dx)), name
+            assert (t.c, t.f) == pytest.approx((x[0] - dx / 2, y[-1] + dx / 2)), name
+            band = src.read(src.count).astype(np.float64)
+        expected = ds[name].values
+        expected = expected[-1] if expected.ndim == 3 else expected
+        np.testing.assert_array_equal(band, np.flipud(expected), err_msg=name)
+    axes = {"X": ["x"], "Y": ["y"], **({"T": ["time"]} if has_time else {})}
+    assert {k: v for k, v in ds.cf.axes.items() if k in "XYT"} == axes
+    assert ds.cf.grid_mapping_names == {"transverse_mercator": ["spatial_ref"]}
+    gm = ds["spatial_ref"].attrs
+    assert pyproj.CRS.from_wkt(gm["crs_wkt"]).to_epsg() == 32740
+    for name in variables:
+        assert ds[name].attrs["grid_mapping"] == "spatial_ref"
+
+
+def test_a_simulation_result_is_placed_by_gdal_and_cf_xarray(tmp_path):
+    from lavahazard.scenario import Scenario
+    from lavahazard.simulation import simulate
+
+    (tmp_path / "plane.toml").write_text(PLANE)
+    scenario = Scenario.from_toml(tmp_path / "plane.toml")
+    path = write_netcdf(simulate(scenario), tmp_path / "run.nc")
+    assert_placed_by_gdal_and_cf(
+        path, ["max_lava_thickness", "arrival_time", "lava_thickness_snapshots"], has_time=True
+    )
+
+
+def test_an_ensemble_result_is_placed_by_gdal_and_cf_xarray(tmp_path):
+    from lavahazard.ensemble import load_scenario, run_ensemble
+
+    (tmp_path / "plane.toml").write_text(PLANE)
+    ds = run_ensemble(load_scenario(tmp_path / "plane.toml"), workers=1)
+    path = write_netcdf(ds, tmp_path / "hazard.nc")
+    assert_placed_by_gdal_and_cf(
+        path, ["inundation_probability", "mean_thickness", "vent_density"], has_time=False
+    )

@@ -1,14 +1,17 @@
 """Tests of lavahazard.maps.build_dataset: CF coordinates, metadata, CRS and provenance."""
 
 import datetime as dt
-import sys
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
+from packaging.requirements import Requirement
 
 from lavahazard._version import __version__
 from lavahazard.maps import build_dataset, grid_mapping_attrs
 
+ROOT = Path(__file__).resolve().parents[1]
 X = np.array([0.0, 10.0, 20.0, 30.0])
 Y = np.array([100.0, 110.0, 120.0])
 ESRI_UTM40S = (
@@ -166,11 +169,40 @@ def test_crs_from_esri_wkt():
     assert pyproj.CRS(attrs["crs_wkt"]).equals(pyproj.CRS("EPSG:32740"))
 
 
-def test_crs_without_pyproj_is_stored_as_given(monkeypatch):
-    monkeypatch.setitem(sys.modules, "pyproj", None)  # makes `import pyproj` fail
-    ds = build_dataset(x=X, y=Y, crs="EPSG:32740", data_vars={"lava_thickness": grid()})
-    assert ds["spatial_ref"].attrs == {"crs_wkt": "EPSG:32740", "spatial_ref": "EPSG:32740"}
-    assert ds["lava_thickness"].attrs["grid_mapping"] == "spatial_ref"
+def test_pyproj_is_a_core_dependency_and_rioxarray_is_not_declared():
+    # the grid mapping needs pyproj in every install (the base install wrote "EPSG:32740"
+    # as crs_wkt and no grid_mapping_name); rioxarray is used nowhere
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    core = [Requirement(r).name for r in meta["dependencies"]]
+    assert "pyproj" in core
+    extras = [Requirement(r).name for reqs in meta["optional-dependencies"].values() for r in reqs]
+    assert "rioxarray" not in core + extras
+    assert not any("rioxarray" in f.read_text() for f in (ROOT / "lavahazard").rglob("*.py"))
+
+
+def test_crs_wkt_is_wkt_with_a_grid_mapping_name():
+    pyproj = pytest.importorskip("pyproj")
+    attrs = grid_mapping_attrs("EPSG:32740")
+    assert attrs["grid_mapping_name"] == "transverse_mercator"
+    assert pyproj.CRS.from_wkt(attrs["crs_wkt"]).to_epsg() == 32740  # from_wkt rejects codes
+    # an independent reading of the CF parameters alone gives the same projection
+    params = {k: v for k, v in attrs.items() if k not in ("crs_wkt", "spatial_ref")}
+    assert pyproj.CRS.from_cf(params).equals(pyproj.CRS(32740), ignore_axis_order=True)
+
+
+def test_time_is_the_cf_t_axis():
+    cf_xarray = pytest.importorskip("cf_xarray")  # noqa: F841 - registers the .cf accessor
+    ds = build_dataset(
+        x=X,
+        y=Y,
+        time=[600.0, 1200.0],
+        crs="EPSG:32740",
+        data_vars={"lava_thickness_snapshots": np.zeros((2, Y.size, X.size))},
+    )
+    assert ds.cf.axes == {"X": ["x"], "Y": ["y"], "T": ["time"]}
+    assert ds.cf["T"].attrs["units"] == "s"
+    assert ds.cf["T"].attrs["standard_name"] == "time"
+    assert ds.cf.grid_mapping_names == {"transverse_mercator": ["spatial_ref"]}
 
 
 def test_unparseable_crs_is_a_valueerror():
