@@ -35,7 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import LavaHazardWarning, OutputError
+from ._optional import install_hint
+from .errors import LavaHazardWarning, MissingDependencyError, OutputError
+from .progress import progress_meter
 from .render import RenderError, hazard_map
 
 __all__ = ["FORMATS", "animate", "check_film_path", "eruption_frames", "write_film"]
@@ -78,9 +80,9 @@ def check_film_path(path) -> Path:
         try:
             import imageio_ffmpeg  # noqa: F401
         except ImportError:
-            raise OutputError(
-                f"writing {str(path)!r} needs imageio-ffmpeg for MP4 (pip install "
-                "imageio-ffmpeg); or write a GIF instead: -o "
+            raise MissingDependencyError(
+                f"writing {str(path)!r} needs imageio-ffmpeg for MP4, which is not installed: "
+                f"{install_hint('video')}; or write a GIF instead: -o "
                 f"{Path(path).with_suffix('.gif').name}"
             ) from None
     return check_output_path(path)
@@ -289,11 +291,7 @@ def _check_window(window_size):
 
 
 def _bar(progress, total, name):
-    if not progress:
-        return None
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, desc=f"{name} (run, then draw)", unit="frame")
+    return progress_meter(progress, total=total, desc=f"{name} (run, then draw)", unit="frame")
 
 
 def _lava_box(states, ds):

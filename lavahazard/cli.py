@@ -1,10 +1,12 @@
-"""The ``lavahazard`` command line: run a scenario, compare a result, render a map.
+"""The ``lavahazard`` command line: run a scenario, compare a result, render or export a map.
 
-Every error a user can cause (a bad scenario value, an unwritable output, a missing file)
-is printed as one message on stderr, without a traceback, and the command exits with
-status 2; Ctrl-C stops a run with status 130 and leaves no half-written file. Heavy
-modules (xarray, numba, pyvista) are imported inside the commands, so that
-``lavahazard --help`` answers at once.
+Every error a user can cause (a bad scenario value, an unwritable output, a missing file,
+a missing optional dependency, a bad option) is printed as one ``error: ...`` line on
+stderr, without a traceback, and the command exits with status 2; Ctrl-C stops a run with
+status 130 and leaves no half-written file. Every command takes ``-q`` (errors and the
+result only) and ``-v`` (more detail); long runs show a bar on a terminal and a plain line
+a minute in a log, or the bar always with ``--progress``. Heavy modules (xarray, numba,
+pyvista) are imported inside the commands, so that ``lavahazard --help`` answers at once.
 """
 
 from __future__ import annotations
@@ -96,7 +98,82 @@ def _load_scenario(path: Path | None, overrides: tuple[str, ...]):
     return Scenario.from_toml(path, overrides)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Group(click.Group):
+    """The command group, printing click's own errors in the one ``error: ...`` style.
+
+    click prints usage errors as a usage block and ``Error: ...``; here every error a
+    user can cause is one ``error:`` line on stderr (exit status 2), whoever raised it.
+    """
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        try:
+            rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except click.ClickException as exc:
+            hint = ""
+            ctx = getattr(exc, "ctx", None)
+            if isinstance(exc, click.UsageError) and ctx is not None:
+                hint = f" (see '{ctx.command_path} --help')"
+            click.echo(f"error: {exc.format_message()}{hint}", err=True)
+            sys.exit(exc.exit_code)
+        except click.Abort:
+            click.echo("interrupted", err=True)
+            sys.exit(EXIT_INTERRUPTED)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
+
+class _Say:
+    """What a command prints besides its result: nothing with -q, more with -v."""
+
+    def __init__(self, quiet: bool, verbose: bool):
+        if quiet and verbose:
+            raise click.UsageError("give -q/--quiet or -v/--verbose, not both")
+        self.quiet = quiet
+        self.verbose = verbose
+
+    def info(self, message: str) -> None:
+        """Print a line unless -q."""
+        if not self.quiet:
+            click.echo(message)
+
+    def detail(self, message: str) -> None:
+        """Print a line with -v only."""
+        if self.verbose:
+            click.echo(message)
+
+    def progress(self, forced: bool):
+        """Progress mode: the bar with --progress, none with -q, else bar or plain lines."""
+        if forced:
+            return "bar"
+        return None if self.quiet else "auto"
+
+
+def _verbosity(command):
+    """Add -q/--quiet and -v/--verbose to a command."""
+    command = click.option(
+        "-v", "--verbose", is_flag=True, help="Say more: run statistics, CRS, file sizes."
+    )(command)
+    return click.option(
+        "-q", "--quiet", is_flag=True, help="Print only errors and the command's result."
+    )(command)
+
+
+_progress_option = click.option(
+    "--progress",
+    "force_progress",
+    is_flag=True,
+    help="Draw the progress bar even when stderr is not a terminal (by default: a bar on a "
+    "terminal, a plain line a minute in a log; none with -q).",
+)
+
+
+def _size(path) -> str:
+    n = Path(path).stat().st_size
+    return f"{n / 1e6:.3g} MB" if n >= 1e5 else f"{n / 1e3:.3g} kB"
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="lavahazard")
 def main():
     """Lava-flow hazard simulation: SPH shallow-water lava on real or synthetic terrain.
@@ -134,15 +211,16 @@ def main():
     metavar="IMAGE.png",
     help="Also draw the maximum lava thickness on the terrain, as PNG.",
 )
-@click.option("-q", "--quiet", is_flag=True, help="No progress bar and no summary.")
 @click.option(
     "--member",
     type=click.IntRange(min=0),
     metavar="K",
     help="Run member K (from 0) of the scenario's [ensemble] alone, as the ensemble runs it.",
 )
+@_progress_option
+@_verbosity
 @_user_errors
-def run(scenario_file, output, overrides, render_path, quiet, member):
+def run(scenario_file, output, overrides, render_path, member, force_progress, quiet, verbose):
     """Simulate a scenario and write the hazard maps to NetCDF.
 
     Without SCENARIO.toml, runs the built-in synthetic stratovolcano. The scenario and the
@@ -150,6 +228,7 @@ def run(scenario_file, output, overrides, render_path, quiet, member):
     """
     from . import io
 
+    say = _Say(quiet, verbose)
     if member is None:
         scenario = _load_scenario(scenario_file, overrides)
     elif scenario_file is None:
@@ -171,14 +250,13 @@ def run(scenario_file, output, overrides, render_path, quiet, member):
 
     from .simulation import simulate
 
-    if not quiet:
-        click.echo(
-            f"lavahazard {__version__}: {scenario.run.name!r} from {scenario.source}, "
-            f"{scenario.run.duration:g} s of simulated time -> {out}"
-        )
+    say.info(
+        f"lavahazard {__version__}: {scenario.run.name!r} from {scenario.source}, "
+        f"{scenario.run.duration:g} s of simulated time -> {out}"
+    )
     written = []
     try:
-        ds = simulate(scenario, progress=not quiet)
+        ds = simulate(scenario, progress=say.progress(force_progress))
         io.write_netcdf(ds, out)
         written.append(out)
         if picture is not None:
@@ -192,8 +270,22 @@ def run(scenario_file, output, overrides, render_path, quiet, member):
         if written:
             raise _Interrupted(f"{out} was written; the picture {picture} was not") from None
         raise _Interrupted(f"no output written ({out} left as it was)") from None
-    if not quiet:
-        click.echo(_run_summary(ds, written))
+    say.info(_run_summary(ds, written))
+    a = ds.attrs
+    say.detail(
+        f"  effects: {a['effects'] or 'none'}; stop: {a['stop_reason']}; time step "
+        f"{a['dt_min_s']:.3g}..{a['dt_max_s']:.3g} s; {a['n_particles_final']} particles at the end"
+    )
+    say.detail(f"  CRS: {_crs_name(ds)}; {out.name}: {_size(out)}")
+
+
+def _crs_name(ds) -> str:
+    """Name of a result's CRS, or a note that it has none."""
+    if "spatial_ref" not in ds.variables:
+        return "none (a synthetic terrain in local metres)"
+    import pyproj
+
+    return pyproj.CRS.from_user_input(ds["spatial_ref"].attrs["crs_wkt"]).name
 
 
 def _run_summary(ds, written) -> str:
@@ -227,7 +319,13 @@ def _run_summary(ds, written) -> str:
     required=True,
     type=click.Path(path_type=Path),
     metavar="OUTLINE",
-    help="The mapped flow: a .shp or .geojson outline, or an .asc / .nc mask.",
+    help="The mapped flow: a vector outline in any format GDAL/OGR reads (GeoPackage, "
+    "shapefile, GeoJSON, KML, ...; reprojected into the result's CRS), or an .asc / .nc mask.",
+)
+@click.option(
+    "--layer",
+    metavar="NAME",
+    help="Layer of a vector file that holds several (GeoPackage, KML).",
 )
 @click.option(
     "--threshold",
@@ -236,14 +334,29 @@ def _run_summary(ds, written) -> str:
     show_default=True,
     help="Thickness (m) above which a simulated node counts as covered by lava.",
 )
+@click.option(
+    "--json",
+    "as_json",
+    is_flag=True,
+    help="Print the scores and areas as one JSON object (for scripts).",
+)
+@_verbosity
 @_user_errors
-def compare(result, observed, threshold):
+def compare(result, observed, layer, threshold, as_json, quiet, verbose):
     """Score a simulated footprint against a mapped lava flow (Jaccard index, hit rate)."""
     from .compare import footprint_fit
     from .io import open_result
 
+    say = _Say(quiet, verbose)
     ds = open_result(result)
-    click.echo(str(footprint_fit(ds, observed, threshold=threshold)))
+    say.detail(f"{result}: CRS {_crs_name(ds)}")
+    fit = footprint_fit(ds, observed, threshold=threshold, observed_layer=layer)
+    if as_json:
+        import json
+
+        click.echo(json.dumps(fit.to_dict()))
+    else:
+        click.echo(str(fit))
 
 
 @main.command()
@@ -272,11 +385,13 @@ def compare(result, observed, threshold):
     metavar="T",
     help="For snapshot variables: time after onset (s); the nearest is drawn.",
 )
+@_verbosity
 @_user_errors
-def render(result, variable, output, time):
+def render(result, variable, output, time, quiet, verbose):
     """Draw a result variable on the 3-D terrain, as a PNG picture."""
     from .io import check_output_path, open_result
 
+    say = _Say(quiet, verbose)
     out = check_output_path(output)
     ds = open_result(result)
     if variable not in ds.data_vars:
@@ -291,7 +406,73 @@ def render(result, variable, output, time):
     from .render import hazard_map
 
     hazard_map(ds, variable, path=out, time=time)
-    click.echo(f"wrote {out}")
+    say.info(f"wrote {out}")
+    say.detail(f"  {out.name}: {_size(out)}")
+
+
+def _selection(ctx, param, values):
+    """Parse ``--at NAME=VALUE`` options into ``{name: float}``."""
+    out = {}
+    for item in values:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep or not name.strip():
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise click.BadParameter(
+                f"{item!r}: give NAME=VALUE, e.g. quantile=0.5 or horizon=3600"
+            ) from None
+    return out
+
+
+@main.command()
+@click.argument("result", metavar="RESULT.nc", type=click.Path(path_type=Path))
+@click.option(
+    "--var",
+    "variable",
+    default="max_lava_thickness",
+    show_default=True,
+    metavar="NAME",
+    help="Variable to export (e.g. arrival_time, inundation_probability).",
+)
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(path_type=Path),
+    metavar="MAP.tif|MAP.asc",
+    help="Raster to write: GeoTIFF (.tif, needs the geo extra) or ESRI ASCII grid (.asc).",
+)
+@click.option(
+    "--time",
+    "time",
+    type=float,
+    default=None,
+    metavar="T",
+    help="For snapshot variables: time since onset (s), the nearest taken [default: the last].",
+)
+@click.option(
+    "--at",
+    "at",
+    multiple=True,
+    metavar="NAME=VALUE",
+    callback=_selection,
+    help="For ensemble maps per quantile or horizon: which one, nearest taken, e.g. "
+    "--at quantile=0.5.",
+)
+@_verbosity
+@_user_errors
+def export(result, variable, output, time, at, quiet, verbose):
+    """Write one map of a result as a north-up, georeferenced raster (nodata -9999) for GIS."""
+    from .export import NODATA, export_raster
+    from .io import open_result
+
+    say = _Say(quiet, verbose)
+    ds = open_result(result)
+    out = export_raster(ds, variable, output, time=time, at=at)
+    say.info(f"wrote {out}")
+    say.detail(f"  {variable}; CRS {_crs_name(ds)}; nodata {NODATA:g}; {_size(out)}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -343,11 +524,12 @@ def render(result, variable, output, time):
     help="Keep the checkpoint once the maps are written (--resume --members N extends it).",
 )
 @click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE", help=_SET_HELP)
-@click.option("-q", "--quiet", is_flag=True, help="No progress bar and no summary.")
+@_progress_option
+@_verbosity
 @_user_errors
 def ensemble(
     scenario_file, output, members, workers, scheduler, resume, checkpoint_path,
-    checkpoint_every, keep_checkpoint, overrides, quiet,
+    checkpoint_every, keep_checkpoint, overrides, force_progress, quiet, verbose,
 ):  # fmt: skip
     """Run a Monte Carlo ensemble of eruptions and write its hazard maps to NetCDF.
 
@@ -359,6 +541,7 @@ def ensemble(
     from . import io
     from .ensemble import load_scenario, run_ensemble
 
+    say = _Say(quiet, verbose)
     if workers is not None and scheduler is not None:
         raise click.UsageError("give --workers or --scheduler, not both")
     scenario = load_scenario(scenario_file, overrides)
@@ -368,22 +551,22 @@ def ensemble(
     ckpt = io.check_output_path(checkpoint_path or out.with_name(out.name + ".checkpoint.npz"))
     if ckpt == out:
         raise click.BadParameter("the checkpoint cannot be the output", param_hint="--checkpoint")
-    if not quiet:
-        if scheduler:
-            where = f"the Dask scheduler {scheduler}"
-        elif workers == 1:
-            where = "this process"
-        else:
-            where = f"{workers or 'one per CPU core'} worker(s)"
-        start = "resuming from " if resume and ckpt.exists() else "checkpoint "
-        click.echo(
-            f"lavahazard {__version__}: ensemble {scenario.run.name!r} from {scenario.source} "
-            f"on {where} -> {out} ({start}{ckpt})"
-        )
+    if scheduler:
+        where = f"the Dask scheduler {scheduler}"
+    elif workers == 1:
+        where = "this process"
+    else:
+        where = f"{workers or 'one per CPU core'} worker(s)"
+    start = "resuming from " if resume and ckpt.exists() else "checkpoint "
+    say.info(
+        f"lavahazard {__version__}: ensemble {scenario.run.name!r} from {scenario.source} "
+        f"on {where} -> {out} ({start}{ckpt})"
+    )
     try:
         ds = run_ensemble(
             scenario, members=members, workers=workers, scheduler=scheduler, checkpoint=ckpt,
-            resume=resume, checkpoint_every=checkpoint_every, progress=not quiet,
+            resume=resume, checkpoint_every=checkpoint_every,
+            progress=say.progress(force_progress),
         )  # fmt: skip
         io.write_netcdf(ds, out)
     except (KeyboardInterrupt, SystemError) as exc:
@@ -395,15 +578,16 @@ def ensemble(
         ) from None
     if not keep_checkpoint:
         ckpt.unlink(missing_ok=True)
-    if not quiet:
-        a = ds.attrs
-        click.echo(
-            f"wrote {out}\n  {a['members_completed']} of {a['members_requested']} members "
-            f"completed, {a['members_failed']} failed (see failure_error in the file); "
-            f"{a['wall_time_s']:.3g} s of wall time for {a['member_compute_time_s']:.3g} s of "
-            f"member compute; a member took {a['member_later_in_process_mean_s']:.3g} s "
-            f"({a['member_first_in_process_mean_s']:.3g} s the first on each worker)"
-        )
+    a = ds.attrs
+    say.info(
+        f"wrote {out}\n  {a['members_completed']} of {a['members_requested']} members "
+        f"completed, {a['members_failed']} failed (see failure_error in the file); "
+        f"{a['wall_time_s']:.3g} s of wall time for {a['member_compute_time_s']:.3g} s of "
+        f"member compute; a member took {a['member_later_in_process_mean_s']:.3g} s "
+        f"({a['member_first_in_process_mean_s']:.3g} s the first on each worker)"
+    )
+    say.detail(f"  maps: {', '.join(map(str, ds.data_vars))}")
+    say.detail(f"  CRS: {_crs_name(ds)}; {out.name}: {_size(out)}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -422,22 +606,34 @@ def scenario():
 @click.option(
     "--full", is_flag=True, help="Also print the whole scenario as TOML, every default filled in."
 )
+@_verbosity
 @_user_errors
-def check(scenario_file, overrides, full):
-    """Validate a scenario (nothing runs) and say what it would do."""
+def check(scenario_file, overrides, full, quiet, verbose):
+    """Validate a scenario (nothing runs) and say what it would do.
+
+    With -q only the exit status tells (0: valid, 2: not); -v adds the whole TOML (--full).
+    """
+    say = _Say(quiet, verbose)
     s = _load_scenario(scenario_file, overrides)
-    click.echo(s.summary())
-    if full:
-        click.echo("")
-        click.echo(s.to_toml(), nl=False)
-    click.echo(f"{s.source}: OK")
+    say.info(s.summary())
+    if full or verbose:
+        say.info("")
+        if not quiet:
+            click.echo(s.to_toml(), nl=False)
+    say.info(f"{s.source}: OK")
 
 
 @scenario.command("reference")
-def reference():
-    """Print every scenario key with its meaning, unit, default and range (Markdown)."""
+@_verbosity
+@_user_errors
+def reference(quiet, verbose):
+    """Print every scenario key with its meaning, unit, default and range (Markdown).
+
+    The table is the command's result: -q and -v do not change it.
+    """
     from .scenario import schema_markdown
 
+    _Say(quiet, verbose)
     with contextlib.suppress(BrokenPipeError):  # `lavahazard scenario reference | head`
         click.echo(schema_markdown(), nl=False)
 
@@ -496,9 +692,12 @@ def _frame_size(ctx, param, value):
     help="Frame size in pixels.",
 )
 @click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE", help=_SET_HELP)
-@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+@_progress_option
+@_verbosity
 @_user_errors
-def animate(scenario_file, output, frames, fps, window_size, overrides, quiet):
+def animate(
+    scenario_file, output, frames, fps, window_size, overrides, force_progress, quiet, verbose
+):
     """Film one eruption as it advances: the lava on the 3-D terrain, the clock in a corner.
 
     Without SCENARIO.toml, films the built-in synthetic stratovolcano. The output path is
@@ -507,12 +706,19 @@ def animate(scenario_file, output, frames, fps, window_size, overrides, quiet):
     from .animate import animate as film
     from .animate import check_film_path
 
+    say = _Say(quiet, verbose)
     scenario = _load_scenario(scenario_file, overrides)
     out = check_film_path(output)
     written = film(
-        scenario, out, frames=frames, fps=fps, window_size=window_size, progress=not quiet
+        scenario,
+        out,
+        frames=frames,
+        fps=fps,
+        window_size=window_size,
+        progress=say.progress(force_progress),
     )
-    click.echo(f"wrote {written}")
+    say.info(f"wrote {written}")
+    say.detail(f"  {frames} frames at {fps:g} per second; {_size(written)}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -536,8 +742,9 @@ def bench():
     metavar="DIR",
     help="Folder of accuracy_cost.csv and accuracy_pareto.png (created if missing).",
 )
+@_verbosity
 @_user_errors
-def bench_accuracy(quick, out_dir):
+def bench_accuracy(quick, out_dir, quiet, verbose):
     """Sweep the [numerics] choices against analytical solutions: error vs cost.
 
     Each row (particle spacing, smoothing, time-step factors, integrator, terrain gradient,
@@ -549,17 +756,22 @@ def bench_accuracy(quick, out_dir):
     """
     from .accuracy import run_accuracy_sweep, summary_markdown
 
+    say = _Say(quiet, verbose)
+
     def report(r):
-        status = "" if r["status"] == "ok" else f"  [{r['status'][:100]}]"
-        click.echo(
+        status = "" if r["status"] == "ok" or verbose else f"  [{r['status'][:100]}]"
+        if verbose and r["status"] != "ok":
+            status = f"  [{r['status']}]"
+        say.info(
             f"{r['name']:<22} error {r['error']:.4f}  {r['wall_time_s']:7.2f} s  "
             f"{r['particle_steps']:.3g} particle-steps{status}"
         )
 
     res = run_accuracy_sweep(out_dir, quick=quick, report=report)
-    click.echo("")
-    click.echo(summary_markdown(res), nl=False)
-    click.echo("wrote " + ", ".join(str(f) for f in res.files))
+    say.info("")
+    if not quiet:
+        click.echo(summary_markdown(res), nl=False)
+    say.info("wrote " + ", ".join(str(f) for f in res.files))
 
 
 if __name__ == "__main__":  # python -m lavahazard.cli

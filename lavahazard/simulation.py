@@ -20,6 +20,7 @@ import numpy as np
 from .effects import Effects
 from .errors import LavaHazardWarning, ScenarioError
 from .maps import build_dataset
+from .progress import progress_meter
 from .recording import GridRecorder
 from .solver import LavaProperties, Numerics, SPHSolver, default_min_separation
 from .terrain import load_terrain, terrain_arrays
@@ -204,8 +205,10 @@ def simulate(scenario, *, progress: bool = False, grid=None):
     ----------
     scenario : lavahazard.Scenario
         A validated scenario.
-    progress : bool
-        Show a progress bar (simulated time, active particles, step).
+    progress : bool or {"auto", "bar", "lines"}
+        Show the progress (simulated time, active particles, step): True or ``"auto"``, a
+        bar on a terminal and a plain line a minute in a log (see
+        :func:`lavahazard.progress.progress_meter`).
     grid : landlab.RasterModelGrid, optional
         Terrain to use instead of the scenario's.
 
@@ -241,16 +244,13 @@ def simulate(scenario, *, progress: bool = False, grid=None):
     )
     stops = sorted(set([*scenario.run.output_times, duration]))
     interval = float(outs.record_interval)
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(
-            total=duration,
-            unit="s",
-            desc=scenario.run.name,
-            bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}{postfix}]",
-        )
+    bar = progress_meter(
+        progress,
+        total=duration,
+        unit="s",
+        desc=scenario.run.name,
+        bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}{postfix}]",
+    )
     try:
         with _interrupt_between_steps() as check_interrupt:
             stop_reason = _run_loop(solver, recorder, stops, interval, bar, check_interrupt)

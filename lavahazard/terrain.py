@@ -31,6 +31,7 @@ import numpy as np
 from landlab import RasterModelGrid
 from scipy import ndimage
 
+from ._optional import require
 from .errors import LavaHazardWarning, OutputError, TerrainError
 
 __all__ = [
@@ -646,17 +647,15 @@ def read_geotiff(path, *, nodata_value=None):
     Raises
     ------
     TerrainError
-        When rasterio is missing (``pip install lavahazard[geo]``), the file is missing or
-        unreadable, has several bands, rotated or non-square cells, or is all nodata.
+        When the file is missing or unreadable, has several bands, rotated or non-square
+        cells, or is all nodata.
+    MissingDependencyError
+        When rasterio (the ``geo`` extra) is missing.
     """
     path = _existing_file(path)
-    try:
-        import rasterio
-        from rasterio.errors import RasterioError
-    except ImportError as exc:
-        raise TerrainError(
-            f"reading the GeoTIFF {path} needs rasterio: pip install lavahazard[geo]"
-        ) from exc
+    rasterio = require("rasterio", extra="geo", purpose=f"reading the GeoTIFF {path}")
+    from rasterio.errors import RasterioError
+
     try:
         with rasterio.open(path) as src:
             if src.count != 1:

@@ -13,7 +13,7 @@ from PIL import Image
 import lavahazard as lh
 from lavahazard.animate import animate, check_film_path, eruption_frames, write_film
 from lavahazard.cli import EXIT_USER_ERROR, main
-from lavahazard.errors import OutputError
+from lavahazard.errors import MissingDependencyError, OutputError
 from lavahazard.render import RenderError
 
 SIZE = (320, 240)  # (width, height)
@@ -124,7 +124,7 @@ def test_mp4(frames, tmp_path):
 
 def test_mp4_without_ffmpeg_suggests_gif(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import fails
-    with pytest.raises(OutputError, match=r"imageio-ffmpeg.*run\.gif"):
+    with pytest.raises(MissingDependencyError, match=r"imageio-ffmpeg.*'\.\[video\]'.*run\.gif"):
         check_film_path(tmp_path / "run.mp4")
 
 

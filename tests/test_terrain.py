@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from lavahazard import terrain
-from lavahazard.errors import LavaHazardWarning, TerrainError
+from lavahazard.errors import LavaHazardWarning, MissingDependencyError, TerrainError
 from lavahazard.terrain import (
     SYNTHETIC_TERRAINS,
     bowl,
@@ -335,7 +335,7 @@ def test_geotiff(tmp_path):
 def test_geotiff_without_rasterio_says_how_to_install(tmp_path, monkeypatch):
     path = write(tmp_path, "dem.tif", "not read")
     monkeypatch.setitem(sys.modules, "rasterio", None)
-    with pytest.raises(TerrainError, match=r"pip install lavahazard\[geo\]"):
+    with pytest.raises(MissingDependencyError, match=r"dem.tif needs rasterio.*pip install '\.\[geo\]'"):
         read_dem(path)
 
 

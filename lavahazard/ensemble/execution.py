@@ -36,8 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .._optional import require
 from .._version import __version__
 from ..errors import LavaHazardError, LavaHazardWarning, OutputError, ScenarioError
+from ..progress import progress_meter
 from .aggregation import HazardAggregate, MemberResult, summarize
 from .checkpoint import Checkpoint, fingerprint, read_checkpoint, write_checkpoint
 from .sampling import MemberSampler
@@ -273,13 +275,10 @@ def _open_pool(*, client, workers, scheduler, simulator, sampler=None):
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     if workers == 1 and scheduler is None:
         return _SerialPool(simulator, sampler)
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError as exc:  # pragma: no cover - the dask extra is missing
-        raise ScenarioError(
-            "parallel ensembles need Dask: pip install 'lavahazard[dask]' (or run with "
-            "workers=1 / --workers 1)"
-        ) from exc
+    distributed = require(
+        "distributed", extra="dask", purpose="a parallel ensemble (or run with --workers 1)"
+    )
+    Client, LocalCluster = distributed.Client, distributed.LocalCluster
     if scheduler is not None:
         try:
             c = Client(scheduler, timeout=30)
@@ -349,8 +348,9 @@ def run_ensemble(
         Write the checkpoint after this many more members have finished.
     retries : int
         Further attempts of a member that failed before it is recorded as failed.
-    progress : bool
-        Show a progress bar (members done, failed, time left).
+    progress : bool or {"auto", "bar", "lines"}
+        Show the progress (members done, failed, time left): a bar on a terminal, a plain
+        line a minute in a log (see :func:`lavahazard.progress.progress_meter`).
     simulator : callable, optional
         ``simulator(scenario) -> xarray.Dataset``, default :func:`lavahazard.simulate`; it
         must be importable by the workers (a module-level function).
@@ -513,12 +513,9 @@ def _parameters(sampler, k) -> dict:
 
 
 def _progress(show, total, done, failed, scenario):
-    if not show:
-        return None
-    from tqdm.auto import tqdm
-
-    bar = tqdm(total=total, initial=done, unit="member", desc=scenario.run.name, dynamic_ncols=True)
-    bar.set_postfix(failed=failed)
+    bar = progress_meter(show, total=total, initial=done, unit="member", desc=scenario.run.name)
+    if bar is not None:
+        bar.set_postfix(failed=failed)
     return bar
 
 
