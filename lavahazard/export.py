@@ -75,18 +75,15 @@ def select_map(
         If the variable is missing or not on ``(..., y, x)``, a selection names a dimension
         the variable lacks, or a leading dimension is left unselected.
     """
-    if variable not in ds.data_vars:
+    maps = [str(v) for v, da in ds.data_vars.items() if da.dims[-2:] == ("y", "x")]
+    if variable not in maps:
         import difflib
 
-        close = difflib.get_close_matches(variable, [str(v) for v in ds.data_vars], n=1)
+        close = difflib.get_close_matches(variable, maps, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ExportError(
-            f"the result has no variable {variable!r}{hint} "
-            f"(it has: {', '.join(map(str, ds.data_vars))})"
-        )
+        what = "is not a map on (..., y, x)" if variable in ds.variables else "is not in the result"
+        raise ExportError(f"{variable!r} {what}{hint} (its maps: {', '.join(maps)})")
     da = ds[variable]
-    if da.dims[-2:] != ("y", "x"):
-        raise ExportError(f"variable {variable!r} is on {da.dims}, not a map on (..., y, x)")
     chosen = dict(at or {})
     if time is not None:
         chosen["time"] = float(time)
@@ -209,8 +206,6 @@ def _crs_of(ds: xr.Dataset) -> pyproj.CRS | None:
 
 def _write_geotiff(out: Path, values, *, west, north, dx, dy, crs, da) -> None:
     rasterio = require("rasterio", extra="geo", purpose=f"writing the GeoTIFF {out}")
-    from rasterio.transform import from_origin
-
     profile = {
         "driver": "GTiff",
         "height": values.shape[0],
@@ -218,7 +213,7 @@ def _write_geotiff(out: Path, values, *, west, north, dx, dy, crs, da) -> None:
         "count": 1,
         "dtype": "float32",
         "crs": rasterio.crs.CRS.from_wkt(crs.to_wkt()) if crs is not None else None,
-        "transform": from_origin(west, north, dx, dy),
+        "transform": rasterio.Affine(dx, 0.0, west, 0.0, -dy, north),
         "nodata": NODATA,
         "compress": "deflate",
         "predictor": 3,
@@ -235,8 +230,8 @@ def _write_asc(out: Path, values, *, west, south, cellsize, crs) -> None:
     n_rows, n_cols = values.shape
     text = _io.StringIO()
     text.write(
-        f"ncols {n_cols}\nnrows {n_rows}\nxllcorner {west!r}\nyllcorner {south!r}\n"
-        f"cellsize {cellsize!r}\nNODATA_value {NODATA!r}\n"
+        f"ncols {n_cols}\nnrows {n_rows}\nxllcorner {float(west)!r}\n"
+        f"yllcorner {float(south)!r}\ncellsize {float(cellsize)!r}\nNODATA_value {NODATA!r}\n"
     )
     np.savetxt(text, values, fmt="%.9g")
     with atomic_output(out, what="ESRI ASCII grid", suffix=".asc") as tmp:
