@@ -455,7 +455,10 @@ def _read_vector(path: Path, layer: str | None):
     shapely = _require_shapely()
     pyogrio = require("pyogrio", extra="geo", purpose=f"reading the vector footprint {path}")
     try:
-        layers = [str(name) for name, _ in pyogrio.list_layers(path)]
+        with warnings.catch_warnings():
+            # an unclosed ring: shapely closes it below (on_invalid="fix")
+            warnings.filterwarnings("ignore", "Non closed ring", RuntimeWarning)
+            layers = [str(name) for name, _ in pyogrio.list_layers(path)]
     except pyogrio.errors.DataSourceError as exc:
         raise FootprintError(
             f"observed footprint {path} is not a vector file GDAL/OGR reads: {exc}"
@@ -472,11 +475,13 @@ def _read_vector(path: Path, layer: str | None):
             f"observed footprint {path} has no layer {layer!r}; it has {', '.join(layers)}"
         )
     try:
-        meta, _, wkb, _ = pyogrio.raw.read(path, layer=layer, read_geometry=True)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", "Non closed ring", RuntimeWarning)
+            meta, _, wkb, _ = pyogrio.raw.read(path, layer=layer, read_geometry=True)
     except (pyogrio.errors.DataSourceError, pyogrio.errors.DataLayerError) as exc:
         raise FootprintError(f"observed footprint {path} cannot be read: {exc}") from None
     geoms = []
-    for k, g in enumerate(shapely.from_wkb(wkb) if wkb is not None else []):
+    for k, g in enumerate(shapely.from_wkb(wkb, on_invalid="fix") if wkb is not None else []):
         if g is None or g.is_empty:
             continue
         parts = shapely.get_parts(g) if g.geom_type == "GeometryCollection" else [g]

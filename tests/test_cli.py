@@ -357,3 +357,137 @@ def test_run_summary_counts_the_solidified_lava():
     text = _run_summary(xr.Dataset(attrs=attrs), ["out.nc"])
     assert "solidified 900 m3" in text
     assert "relative error 2e-16" in text
+
+
+# --------------------------------------------------------------------------------------
+# Scripts and batch jobs: -q/-v, one error style, extras, JSON, export, progress in logs
+# --------------------------------------------------------------------------------------
+
+
+def leaf_commands(group, path=()):
+    import click
+
+    for name, command in group.commands.items():
+        if isinstance(command, click.Group):
+            yield from leaf_commands(command, (*path, name))
+        else:
+            yield (*path, name), command
+
+
+def test_every_command_takes_quiet_and_verbose():
+    commands = dict(leaf_commands(main))
+    assert {
+        ("run",),
+        ("compare",),
+        ("export",),
+        ("scenario", "check"),
+        ("bench", "accuracy"),
+    } <= set(commands)
+    for path, command in commands.items():
+        opts = {o for p in command.params for o in p.opts}
+        assert {"-q", "--quiet", "-v", "--verbose"} <= opts, path
+    result = invoke("scenario", "check", HUPPERT, "-q")
+    assert result.exit_code == 0 and result.stdout == ""
+    verbose = invoke("scenario", "check", HUPPERT, "-v")
+    assert verbose.exit_code == 0 and "[numerics]" in verbose.stdout  # the whole TOML
+    assert_user_error(
+        invoke("scenario", "check", HUPPERT, "-q", "-v"), "error: give -q/--quiet or -v/--verbose"
+    )
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (("run", "--bogus"), "error: No such option '--bogus'"),
+        (("export",), "error: Missing argument 'RESULT.nc'"),
+        (("ensemble", "x.toml", "--workers", "0"), "error: Invalid value for '--workers'"),
+    ],
+)
+def test_click_errors_are_one_line_in_the_one_style(args, needle):
+    result = invoke(*args)
+    assert_user_error(result, needle)
+    assert "Error:" not in result.stderr and "Usage:" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+def fit_outline(tmp_path):
+    ring = [
+        [200.0 + 60.0 * math.cos(a), 200.0 + 60.0 * math.sin(a)]
+        for a in np.linspace(0.0, 2.0 * math.pi, 65)
+    ]
+    outline = tmp_path / "outline.geojson"
+    outline.write_text(json.dumps({"type": "Polygon", "coordinates": [ring]}))
+    return outline
+
+
+def test_compare_json_is_the_scores_as_one_object(huppert_run, tmp_path):
+    from lavahazard.compare import footprint_fit
+
+    _, out = huppert_run
+    outline = fit_outline(tmp_path)
+    result = invoke("compare", out, "--observed", outline, "--json")
+    assert result.exit_code == 0, result.output
+    scores = json.loads(result.stdout)
+    assert scores == footprint_fit(open_result(out), outline).to_dict()
+    assert 0.3 < scores["jaccard"] <= 1.0
+
+
+def test_missing_extra_is_one_line_naming_it(huppert_run, tmp_path, monkeypatch):
+    _, out = huppert_run
+    monkeypatch.setitem(sys.modules, "pyogrio", None)  # as without the geo extra
+    result = invoke("compare", out, "--observed", fit_outline(tmp_path))
+    assert_user_error(result, "needs pyogrio", "pip install '.[geo]'")
+    assert len(result.stderr.strip().splitlines()) == 1
+    monkeypatch.setitem(sys.modules, "rasterio", None)
+    result = invoke("export", out, "-o", tmp_path / "m.tif")
+    assert_user_error(result, "needs rasterio", "pip install '.[geo]'")
+    assert not (tmp_path / "m.tif").exists()
+
+
+def test_export_command_writes_a_north_up_geotiff(huppert_run, tmp_path):
+    rasterio = pytest.importorskip("rasterio")
+    _, out = huppert_run
+    tif = tmp_path / "max.tif"
+    result = invoke("export", out, "--var", "max_lava_thickness", "-o", tif)
+    assert result.exit_code == 0, result.output
+    assert result.stdout == f"wrote {tif}\n"
+    ds = open_result(out)
+    with rasterio.open(tif) as src:
+        band = src.read(1, masked=True)
+        assert src.transform.e < 0 and src.xy(0, 0) == pytest.approx(
+            (float(ds.x[0]), float(ds.y[-1]))
+        )
+    expected = np.ma.masked_invalid(ds["max_lava_thickness"].values[::-1].astype(np.float32))
+    np.testing.assert_array_equal(band.filled(-1), expected.filled(-1))
+    quiet = invoke(
+        "export",
+        out,
+        "--var",
+        "lava_thickness_snapshots",
+        "--time",
+        60,
+        "-o",
+        tmp_path / "s.asc",
+        "-q",
+    )
+    assert quiet.exit_code == 0 and quiet.stdout == ""
+    assert_user_error(invoke("export", out, "--at", "quantile", "-o", tif), "NAME=VALUE")
+
+
+def run_logged(tmp_path, *extra):
+    """``lavahazard run`` with stderr going to a pipe, as in a batch job's log."""
+    proc = subprocess.run(
+        [*LAVAHAZARD, "run", str(HUPPERT), "-o", str(tmp_path / "h.nc"), "--set",
+         "run.duration=20", "--set", "run.output_times=[]", *extra],
+        capture_output=True, cwd=ROOT, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return proc.stderr.decode()  # bytes: text mode would turn a bar's \r into \n
+
+
+def test_progress_in_a_log_is_plain_lines_and_the_bar_on_request(tmp_path):
+    log = run_logged(tmp_path)
+    assert "\r" not in log
+    assert "huppert_constant_volume: 20/20 s (100%)" in log.splitlines()[-1]
+    assert "\r" in run_logged(tmp_path, "--progress")
+    assert run_logged(tmp_path, "-q") == ""
