@@ -276,6 +276,8 @@ API: tuple[tuple[str, tuple[ApiEntry, ...]], ...] = (
         (
             ApiEntry("lavahazard.io.write_netcdf"),
             ApiEntry("lavahazard.io.open_result"),
+            ApiEntry("lavahazard.export.export_raster"),
+            ApiEntry("lavahazard.export.select_map"),
         ),
     ),
     (
