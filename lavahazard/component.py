@@ -44,10 +44,10 @@ import math
 import numbers
 
 import numpy as np
-from landlab import Component
+from landlab import Component, RasterModelGrid
 
 from .effects import Effects
-from .errors import ScenarioError
+from .errors import ScenarioError, TerrainError
 from .fields import LANDLAB_FIELDS
 from .recording import GridRecorder
 from .solver import LavaProperties, Numerics, SPHSolver, default_min_separation
@@ -193,7 +193,8 @@ class LavaFlowSPH(Component):
         If a keyword is outside its allowed range, or an effect is unknown or lacks the
         effect it needs (a ``ValueError``).
     lavahazard.TerrainError
-        If the grid has no usable ``topographic__elevation`` or its cells are not square.
+        If the grid is not a ``RasterModelGrid`` (hexagonal, network and other grids are not
+        supported), has no usable ``topographic__elevation``, or its cells are not square.
 
     References
     ----------
@@ -310,6 +311,13 @@ class LavaFlowSPH(Component):
         min_dt=None,
         max_dt=None,
     ):
+        if not isinstance(grid, RasterModelGrid):
+            # the kernels sample the terrain on a regular raster of square cells
+            raise TerrainError(
+                f"{self._name} runs on a landlab.RasterModelGrid with square cells only, got "
+                f"a {type(grid).__name__}; build the terrain as a RasterModelGrid (e.g. "
+                "lavahazard.terrain.read_dem, or RasterModelGrid(shape, xy_spacing=dx))"
+            )
         self._effects = self._check_effects(effects)
         # Output fields first, as Landlab's contract asks; the optional ones only with the
         # effect that makes them.

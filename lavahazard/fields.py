@@ -57,12 +57,14 @@ VARIABLES: dict[str, dict[str, str]] = {
     "failure_attempts": {"long_name": "attempts before the member was recorded", "units": "1"},
 }
 
-#: Variables stored as float32 in files: thicknesses, temperatures, times after onset and
-#: probabilities, whose model error is far above float32's 6e-8 relative resolution (a
-#: 10-day arrival time to 0.06 s, a 10 m thickness to 1 µm). Coordinates, vent positions
-#: (UTM northings need float64 for centimetres) and the terrain elevation stay float64.
+#: Variables stored as float32 in files: elevation, thicknesses, temperatures, times after
+#: onset and probabilities, whose uncertainty is far above float32's 6e-8 relative
+#: resolution (an elevation of 4000 m to 0.25 mm where DEMs are good to a metre, a 10-day
+#: arrival time to 0.06 s, a 10 m thickness to 1 µm). Coordinates and vent positions stay
+#: float64: a UTM northing of 7.6e6 m would keep only 0.5 m in float32.
 SINGLE_PRECISION: frozenset[str] = frozenset(
     {
+        "topographic__elevation",
         "lava_thickness",
         "max_lava_thickness",
         "arrival_time",

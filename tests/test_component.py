@@ -526,3 +526,18 @@ def test_coupled_with_linear_diffuser():
         alone.run_one_step(50.0)
     h_still = _as_raster(still, "lava__thickness")
     assert np.abs(h - h_still).sum() / h_still.sum() > 0.2
+
+
+@pytest.mark.parametrize("make", ["hex", "radial"])
+def test_a_grid_that_is_not_a_raster_is_refused_by_name(make):
+    from landlab import HexModelGrid, RadialModelGrid
+
+    from lavahazard.errors import TerrainError
+
+    grid = HexModelGrid((5, 5), spacing=10.0) if make == "hex" else RadialModelGrid(2, 6, 10.0)
+    grid.add_zeros("topographic__elevation", at="node")
+    with pytest.raises(
+        TerrainError, match=f"RasterModelGrid with square cells only, got a {type(grid).__name__}"
+    ):
+        LavaFlowSPH(grid)
+    assert "lava__thickness" not in grid.at_node  # the grid is left as it was

@@ -70,8 +70,8 @@ def test_round_trip_is_exact_at_the_stored_precision(tmp_path):
     assert np.isnan(back["max_lava_thickness"].values[0, 0])
     assert back.attrs["restarted"] == 0
     assert back["spatial_ref"].attrs["crs_wkt"] == ds["spatial_ref"].attrs["crs_wkt"]
-    # float64 where the digits matter: coordinates, elevation, vent positions
-    for name in ("x", "y", "time", "topographic__elevation", "vent_x", "vent_y"):
+    # float64 where the digits matter: coordinates and vent positions
+    for name in ("x", "y", "time", "vent_x", "vent_y"):
         assert back[name].dtype == np.float64, name
         np.testing.assert_array_equal(back[name].values, ds[name].values)
     # the maps to float32's resolution
@@ -94,7 +94,9 @@ def test_file_layout_follows_cf(tmp_path):
         v = nc["max_lava_thickness"]
         assert v.dtype == np.float32
         assert np.isnan(v.getncattr("_FillValue"))
-        assert nc["topographic__elevation"].dtype == np.float64
+        assert nc["topographic__elevation"].dtype == np.float32
+        assert nc["vent_x"].dtype == np.float64 and nc["x"].dtype == np.float64
+        assert v.filters()["shuffle"]
         assert v.filters()["zlib"] and v.filters()["complevel"] == 4
         assert v.getncattr("grid_mapping") == "spatial_ref"
         assert nc["spatial_ref"].dimensions == ()
