@@ -447,15 +447,60 @@ def hazard_map(
     return image
 
 
+#: The system libraries the VTK wheels open at run time, by render window, and the Debian /
+#: Ubuntu packages that hold them (libegl1 brings Mesa's EGL; libgl1-mesa-dri the software
+#: renderer a machine without a GPU driver needs).
+GL_LIBRARIES = {
+    "egl": (("libEGL.so.1", "libGL.so.1"), "libegl1 libgl1 libgl1-mesa-dri"),
+    "x11": (("libGL.so.1", "libX11.so.6"), "libgl1 libx11-6 libxcursor1 libgl1-mesa-dri"),
+    "osmesa": (("libOSMesa.so.8",), "libosmesa6"),
+}
+
+
 def _pyvista():
-    """Import pyvista, steering VTK to a display-less (EGL) window where there is no display."""
-    if sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    ):
-        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    """Import pyvista, steering VTK to a display-less (EGL) window where there is no display.
+
+    The OpenGL libraries that window needs are looked for first (a few milliseconds), so
+    that a bare machine gets an error naming the packages to install instead of a VTK crash.
+    """
+    if sys.platform.startswith("linux"):
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+        check_gl_libraries(os.environ.get("VTK_DEFAULT_OPENGL_WINDOW", ""))
     import pyvista as pv
 
     return pv
+
+
+def check_gl_libraries(window: str) -> None:
+    """Check that the system OpenGL libraries of a VTK render window can be loaded (Linux).
+
+    Parameters
+    ----------
+    window : str
+        ``VTK_DEFAULT_OPENGL_WINDOW``: ``"vtkEGLRenderWindow"``, ``"vtkOSOpenGLRenderWindow"``
+        (OSMesa), or anything else for an X11 window.
+
+    Raises
+    ------
+    RenderError
+        If a library is missing; the message names it and the Debian / Ubuntu packages.
+    """
+    import ctypes
+
+    kind = "egl" if "EGL" in window else "osmesa" if "OSOpenGL" in window else "x11"
+    names, packages = GL_LIBRARIES[kind]
+    missing = []
+    for name in names:
+        try:
+            ctypes.CDLL(name)
+        except OSError:
+            missing.append(name)
+    if missing:
+        raise RenderError(
+            f"off-screen rendering needs the system OpenGL libraries {', '.join(missing)}, "
+            f"which are not installed: on Debian / Ubuntu, apt-get install {packages}"
+        )
 
 
 def _check_window(window_size):

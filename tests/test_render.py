@@ -335,3 +335,31 @@ def test_hazard_map_drapes_particles(bare_all):
     assert np.median(glowing[:, 0]) > 200 and np.median(glowing[:, 1]) > 150  # yellow
     with pytest.raises(RenderError, match="smoothing_length"):
         hazard_map(make_result(), particles=dict(x=x, y=y, volume=x), window_size=WINDOW)
+
+
+def test_missing_opengl_library_is_an_error_naming_the_packages(ds, monkeypatch, tmp_path):
+    import ctypes
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the check runs on Linux, where VTK opens the system OpenGL libraries")
+    real = ctypes.CDLL
+
+    def without_egl(name, *args, **kwargs):
+        if name == "libEGL.so.1":
+            raise OSError(f"{name}: cannot open shared object file")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setenv("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    monkeypatch.setattr(ctypes, "CDLL", without_egl)
+    with pytest.raises(
+        RenderError, match=r"libEGL\.so\.1.*apt-get install libegl1 libgl1 libgl1-mesa-dri"
+    ):
+        hazard_map(ds, path=tmp_path / "map.png", window_size=WINDOW)
+    assert not (tmp_path / "map.png").exists()
+    monkeypatch.setenv("VTK_DEFAULT_OPENGL_WINDOW", "vtkOSOpenGLRenderWindow")
+    monkeypatch.setattr(ctypes, "CDLL", lambda name, *a, **k: (_ for _ in ()).throw(OSError(name)))
+    with pytest.raises(RenderError, match=r"libOSMesa\.so\.8.*libosmesa6"):
+        render.check_gl_libraries("vtkOSOpenGLRenderWindow")
