@@ -71,3 +71,15 @@ def test_runs(path, monkeypatch):
     )
     assert images >= 2, f"{path.name} drew {images} figures"
     assert wall < BUDGET_S, f"{path.name} took {wall:.0f} s (budget {BUDGET_S:.0f} s)"
+
+
+def test_notebooks_point_at_the_user_commands_not_at_benchmark_scripts():
+    # a reader of a notebook has the installed `lavahazard` command, not always the clone's
+    # benchmarks/ folder: `lavahazard bench accuracy` writes what notebook 03 plots
+    for path in sorted(NOTEBOOKS.glob("*.ipynb")):
+        text = path.read_text()
+        assert "benchmarks/" not in text, f"{path.name} points at a benchmarks/ script"
+    assert (
+        "lavahazard bench accuracy --out docs"
+        in (NOTEBOOKS / "03_accuracy_vs_cost.ipynb").read_text()
+    )
