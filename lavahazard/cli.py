@@ -502,6 +502,13 @@ def export(result, variable, output, time, at, quiet, verbose):
 @click.option(
     "--scheduler", metavar="ADDRESS", help="Use a running Dask cluster, e.g. tcp://host:8786."
 )
+@click.option(
+    "--scheduler-file",
+    type=click.Path(path_type=Path),
+    metavar="FILE.json",
+    help="Use the running Dask cluster named in this file (written by dask-scheduler "
+    "--scheduler-file, dask-jobqueue, dask-mpi); workers that join later get members too.",
+)
 @click.option("--resume", is_flag=True, help="Continue from the checkpoint of a stopped run.")
 @click.option(
     "--checkpoint",
@@ -528,7 +535,7 @@ def export(result, variable, output, time, at, quiet, verbose):
 @_verbosity
 @_user_errors
 def ensemble(
-    scenario_file, output, members, workers, scheduler, resume, checkpoint_path,
+    scenario_file, output, members, workers, scheduler, scheduler_file, resume, checkpoint_path,
     checkpoint_every, keep_checkpoint, overrides, force_progress, quiet, verbose,
 ):  # fmt: skip
     """Run a Monte Carlo ensemble of eruptions and write its hazard maps to NetCDF.
@@ -542,8 +549,17 @@ def ensemble(
     from .ensemble import load_scenario, run_ensemble
 
     say = _Say(quiet, verbose)
-    if workers is not None and scheduler is not None:
-        raise click.UsageError("give --workers or --scheduler, not both")
+    chosen = [
+        name
+        for name, value in (
+            ("--workers", workers),
+            ("--scheduler", scheduler),
+            ("--scheduler-file", scheduler_file),
+        )
+        if value is not None
+    ]
+    if len(chosen) > 1:
+        raise click.UsageError(f"give one of {', '.join(chosen)}, not several")
     scenario = load_scenario(scenario_file, overrides)
     if output is None:
         output = DEFAULT_OUTPUT_DIR / f"{scenario.run.name}.nc"
@@ -551,7 +567,9 @@ def ensemble(
     ckpt = io.check_output_path(checkpoint_path or out.with_name(out.name + ".checkpoint.npz"))
     if ckpt == out:
         raise click.BadParameter("the checkpoint cannot be the output", param_hint="--checkpoint")
-    if scheduler:
+    if scheduler_file is not None:
+        where = f"the Dask scheduler of {scheduler_file}"
+    elif scheduler:
         where = f"the Dask scheduler {scheduler}"
     elif workers == 1:
         where = "this process"
@@ -564,7 +582,8 @@ def ensemble(
     )
     try:
         ds = run_ensemble(
-            scenario, members=members, workers=workers, scheduler=scheduler, checkpoint=ckpt,
+            scenario, members=members, workers=workers, scheduler=scheduler,
+            scheduler_file=scheduler_file, checkpoint=ckpt,
             resume=resume, checkpoint_every=checkpoint_every,
             progress=say.progress(force_progress),
         )  # fmt: skip

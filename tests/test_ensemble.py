@@ -125,6 +125,18 @@ def nan_for(scenario, *, member):
     return ds
 
 
+def slow_logged(scenario, *, folder):
+    """Log each member's start, end and worker; the sleep leaves work for joining workers."""
+    from distributed import get_worker
+
+    start = time.time()
+    time.sleep(1.5)
+    ds = simulate(scenario)
+    record = {"start": start, "end": time.time(), "worker": get_worker().address}
+    Path(folder, f"{member_id(scenario)}.json").write_text(json.dumps(record))
+    return ds
+
+
 def no_lava(scenario):
     """A stand-in for the solver that erupts nothing: for the vent statistics only."""
     shape = tuple(scenario.terrain.shape)
@@ -316,6 +328,42 @@ def test_a_worker_that_dies_is_replaced_and_its_member_rerun(scenario, reference
     assert_same_maps(reference, ds)
 
 
+def test_workers_joining_a_running_ensemble_get_members(scenario, reference, tmp_path):
+    """dask-jobqueue and adaptive clusters add workers during a run: they must get members."""
+    import threading
+
+    from distributed import LocalCluster
+
+    log = tmp_path / "members"
+    log.mkdir()
+    scheduler_file = tmp_path / "scheduler.json"
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+        scheduler_kwargs={"scheduler_file": str(scheduler_file)},
+    ) as cluster:  # fmt: skip
+
+        def grow():  # once the one worker has finished a member, the cluster grows to three
+            while not any(log.iterdir()):
+                time.sleep(0.05)
+            cluster.scale(3)
+
+        threading.Thread(target=grow, daemon=True).start()
+        ds = run_ensemble(
+            scenario,
+            scheduler_file=scheduler_file,
+            simulator=functools.partial(slow_logged, folder=str(log)),
+        )
+    records = [json.loads(p.read_text()) for p in log.iterdir()]
+    assert len(records) == MEMBERS
+    assert len({r["worker"] for r in records}) == 3, "a worker that joined got no member"
+    # the queue followed the cluster: at some moment three members ran at once (a queue
+    # sized for the one worker at the start holds two)
+    events = sorted([(r["start"], 1) for r in records] + [(r["end"], -1) for r in records])
+    running = np.cumsum([step for _, step in events])
+    assert running.max() == 3
+    assert_same_maps(reference, ds)
+
+
 def test_an_interrupted_run_resumes_to_the_same_maps(scenario, reference, tmp_path):
     ckpt = tmp_path / "hazard.checkpoint.npz"
     with pytest.raises(KeyboardInterrupt):
@@ -377,7 +425,12 @@ def test_ensemble_command_errors_are_one_line(scenario_file, tmp_path):
     result = runner.invoke(
         main, ["ensemble", str(scenario_file), "--workers", "2", "--scheduler", "tcp://x:1"]
     )
-    assert result.exit_code == EXIT_USER_ERROR and "not both" in result.output
+    assert result.exit_code == EXIT_USER_ERROR and "not several" in result.output
+    result = runner.invoke(
+        main, ["ensemble", str(scenario_file), "--scheduler-file", str(tmp_path / "none.json")]
+    )
+    assert result.exit_code == EXIT_USER_ERROR
+    assert f"error: Dask scheduler file {tmp_path / 'none.json'} does not exist" in result.stderr
     plain = ROOT / "scenarios" / "inclined_plane.toml"
     result = runner.invoke(main, ["ensemble", str(plain), "-o", str(tmp_path / "x.nc")])
     assert result.exit_code == EXIT_USER_ERROR

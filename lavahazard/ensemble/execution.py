@@ -8,13 +8,16 @@ where the caller says, and adds its footprint to a
 - ``workers=W`` (default: one per CPU core): a ``distributed.LocalCluster`` of ``W`` worker
   processes with one thread each (the solver runs a small flow on one thread, so a worker
   per core is the right layout);
-- ``scheduler="tcp://host:8786"`` or ``client=distributed.Client(...)``: an existing cluster.
+- ``scheduler="tcp://host:8786"``, ``scheduler_file="scheduler.json"`` or
+  ``client=distributed.Client(...)``: an existing cluster.
 
-The driver keeps at most two members per worker thread in flight, so its memory does not
-grow with the number of members. A member that raises (a solver error, a non-finite
-thickness, anything) is run once more and then recorded in the failure table with its id,
-parameters and error; a worker that dies is replaced by Dask and its member is rerun there
-(after ``distributed.scheduler.allowed-failures`` deaths it counts as one failed attempt).
+The driver keeps two members per worker thread in flight, counting the threads the cluster
+has now (looked up once a second), so workers that join an adaptive cluster get members
+as they come, and the driver's memory does not grow with the number of members. A member
+that raises (a solver error, a non-finite thickness, anything) is run once more and then
+recorded in the failure table with its id, parameters and error; a worker that dies is
+replaced by Dask and its member is rerun there (after
+``distributed.scheduler.allowed-failures`` deaths it counts as one failed attempt).
 With a ``checkpoint`` path the aggregate and the finished member ids are written atomically
 every ``checkpoint_every`` members, at the end, and when the run is interrupted;
 ``resume=True`` continues from it, and the final maps equal those of an uninterrupted run.
@@ -26,6 +29,7 @@ import collections
 import functools
 import json
 import logging
+import math
 import os
 import time
 import traceback
@@ -221,10 +225,31 @@ class _DaskPool:
         self.token = uuid.uuid4().hex[:8]
         self.done = as_completed()
         self.futures = {}
-        threads = sum(client.nthreads().values()) if client.nthreads() else 0
-        self.threads = threads
-        self.slots = max(2 * threads, 2)
-        self.description = f"Dask, {len(client.nthreads())} worker(s), {threads} thread(s)"
+        self._threads_at = -math.inf
+        self.threads = 0
+        self._refresh_threads()
+        self.description = f"Dask, {self.workers} worker(s), {self.threads} thread(s) at the start"
+
+    #: Seconds between two looks at the cluster's size (one scheduler round trip each).
+    SIZE_REFRESH_S = 1.0
+
+    def _refresh_threads(self):
+        now = time.monotonic()
+        if now - self._threads_at >= self.SIZE_REFRESH_S:
+            nthreads = self.client.nthreads()
+            self.workers = len(nthreads)
+            self.threads = sum(nthreads.values())
+            self._threads_at = now
+
+    @property
+    def slots(self) -> int:
+        """Members to keep in flight: two per worker thread the cluster has now.
+
+        Read from the scheduler at most once a second, so that workers joining an adaptive
+        cluster (dask-jobqueue on SLURM, ``cluster.adapt``) get members as they arrive.
+        """
+        self._refresh_threads()
+        return max(2 * self.threads, 2)
 
     def submit(self, member, attempt, scenario):
         future = self.client.submit(
@@ -263,22 +288,44 @@ class _DaskPool:
             thing.close()
 
 
-def _open_pool(*, client, workers, scheduler, simulator, sampler=None):
-    given = [n for n, v in (("client", client), ("scheduler", scheduler)) if v is not None]
+def _open_pool(*, client, workers, scheduler, simulator, sampler=None, scheduler_file=None):
+    given = [
+        n
+        for n, v in (
+            ("client", client),
+            ("scheduler", scheduler),
+            ("scheduler_file", scheduler_file),
+        )
+        if v is not None
+    ]
     if workers is not None and given:
         raise ValueError(f"give workers or {given[0]}, not both")
-    if len(given) == 2:
-        raise ValueError("give client or scheduler, not both")
+    if len(given) > 1:
+        raise ValueError(f"give one of {', '.join(given)}, not several")
     if client is not None:
         return _DaskPool(client, simulator)
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-    if workers == 1 and scheduler is None:
+    if workers == 1 and not given:
         return _SerialPool(simulator, sampler)
     distributed = require(
         "distributed", extra="dask", purpose="a parallel ensemble (or run with --workers 1)"
     )
     Client, LocalCluster = distributed.Client, distributed.LocalCluster
+    if scheduler_file is not None:
+        path = Path(scheduler_file).expanduser()
+        if not path.is_file():
+            raise LavaHazardError(
+                f"Dask scheduler file {path} does not exist (dask-scheduler --scheduler-file "
+                "and dask-jobqueue write it when the scheduler starts)"
+            )
+        try:
+            c = Client(scheduler_file=str(path), timeout=30)
+        except (OSError, TimeoutError, ValueError, KeyError) as exc:
+            raise LavaHazardError(
+                f"cannot reach the Dask scheduler named in {path}: {type(exc).__name__}: {exc}"
+            ) from exc
+        return _DaskPool(c, simulator, owned=(c,))
     if scheduler is not None:
         try:
             c = Client(scheduler, timeout=30)
@@ -317,6 +364,7 @@ def run_ensemble(
     members: int | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
+    scheduler_file=None,
     checkpoint=None,
     resume: bool = False,
     checkpoint_every: int = 10,
@@ -340,6 +388,9 @@ def run_ensemble(
         CPU core (when neither ``client`` nor ``scheduler`` is given).
     scheduler : str, optional
         Address of a running Dask scheduler (``"tcp://host:8786"``).
+    scheduler_file : str or os.PathLike, optional
+        The JSON file a running scheduler wrote (``dask-scheduler --scheduler-file``,
+        dask-jobqueue, dask-mpi): connect to the scheduler it names.
     checkpoint : str or os.PathLike, optional
         Checkpoint file (``.npz``); none is written when omitted.
     resume : bool
@@ -435,6 +486,7 @@ def run_ensemble(
                 client=client,
                 workers=workers,
                 scheduler=scheduler,
+                scheduler_file=scheduler_file,
                 simulator=simulator,
                 sampler=sampler,
             )
