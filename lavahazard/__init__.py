@@ -1,21 +1,31 @@
 """lavahazard: lava-flow hazard assessment with a Numba SPH shallow-layer solver on Landlab terrain.
 
 The public surface: :class:`Scenario` (a validated TOML scenario), :func:`simulate` (one
-eruption -> an xarray Dataset), :func:`footprint_fit` (score against a mapped flow) and
-the exceptions of :mod:`lavahazard.errors`. The heavy modules (Numba kernels, Landlab)
-load on first use, so ``import lavahazard`` and ``lavahazard --help`` stay fast.
+eruption -> an xarray Dataset), :func:`footprint_fit` (score against a mapped flow),
+:func:`export_raster` (one map as a GeoTIFF or ESRI ASCII grid), :func:`run_ensemble`,
+:class:`LavaFlowSPH` and the exceptions of :mod:`lavahazard.errors`. The heavy modules
+(Numba kernels, Landlab) load on first use, so ``import lavahazard`` and
+``lavahazard --help`` stay fast.
 """
 
 from importlib import import_module
 
 from ._version import __version__
-from .errors import LavaHazardError, OutputError, ScenarioError, SolverError, TerrainError
+from .errors import (
+    LavaHazardError,
+    MissingDependencyError,
+    OutputError,
+    ScenarioError,
+    SolverError,
+    TerrainError,
+)
 
 #: public name -> module that defines it (imported on first access)
 _LAZY = {
     "Scenario": "scenario",
     "simulate": "simulation",
     "footprint_fit": "compare",
+    "export_raster": "export",
     "run_ensemble": "ensemble",
     "LavaFlowSPH": "component",
 }
@@ -25,6 +35,7 @@ __all__ = [
     "Scenario",
     "simulate",
     "footprint_fit",
+    "export_raster",
     "run_ensemble",
     "LavaFlowSPH",
     "LavaHazardError",
@@ -32,6 +43,7 @@ __all__ = [
     "TerrainError",
     "SolverError",
     "OutputError",
+    "MissingDependencyError",
 ]
 
 
