@@ -15,7 +15,12 @@ be in the simulation's CRS, with a warning. Polygons are rasterised by testing n
 another grid are resampled onto the simulated nodes by nearest neighbour, and must be in
 the simulation's CRS (checked when both CRSs are known).
 
-Vector inputs need the ``geo`` extra (``pyogrio`` and ``shapely``).
+Vector inputs need the ``geo`` extra (``pyogrio`` and ``shapely``). pyogrio, maintained by
+the GeoPandas developers, reads through GDAL/OGR's drivers from wheels that bundle GDAL (as
+rasterio's do) and hands over the geometries as WKB arrays, without pandas or geopandas;
+fiona would read the same formats feature by feature. A GeoJSON file is WGS 84 by RFC 7946,
+and OGR says so; one whose coordinates are not degrees (written in projected metres without
+the legacy ``crs`` member) is taken as having no CRS.
 """
 
 from __future__ import annotations
