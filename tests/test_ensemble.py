@@ -24,6 +24,7 @@ from lavahazard.cli import EXIT_USER_ERROR, main
 from lavahazard.ensemble import load_scenario, member_parameters, member_scenario, run_ensemble
 from lavahazard.ensemble.checkpoint import read_checkpoint
 from lavahazard.errors import OutputError
+from lavahazard.fields import SINGLE_PRECISION
 from lavahazard.io import open_result
 from lavahazard.simulation import simulate
 
@@ -93,6 +94,15 @@ def assert_same_maps(a: xr.Dataset, b: xr.Dataset):
         np.testing.assert_array_equal(a[coord].values, b[coord].values)
     for key in ("members_requested", "members_completed", "members_failed"):
         assert int(a.attrs[key]) == int(b.attrs[key]), key
+
+
+def as_stored(ds: xr.Dataset) -> xr.Dataset:
+    """``ds`` as its file holds it: the maps the files keep in single precision as float32."""
+    out = ds.copy()
+    for name in ds.data_vars:
+        if name in SINGLE_PRECISION:
+            out[name] = ds[name].astype(np.float32)
+    return out
 
 
 def member_id(scenario) -> int:
@@ -193,7 +203,10 @@ def test_member_k_is_its_own_child_stream_and_reruns_alone(scenario_file, scenar
     assert result.exit_code == 0, result.output
     alone = open_result(out)
     direct = simulate(member_scenario(scenario, k))
-    np.testing.assert_array_equal(alone["max_lava_thickness"], direct["max_lava_thickness"])
+    # the file holds the maps in float32 (lavahazard.fields.SINGLE_PRECISION)
+    np.testing.assert_array_equal(
+        alone["max_lava_thickness"], direct["max_lava_thickness"].astype(np.float32)
+    )
     assert alone.attrs["title"].endswith("plane_hazard-member-7")
     assert float(alone["vent_x"][0]) == params["vents.0.x"]
 
@@ -410,7 +423,7 @@ def test_a_killed_process_resumes_from_its_last_checkpoint(scenario_file, refere
     assert result.exit_code == 0, result.output
     assert "resuming from" in result.output
     assert not ckpt.exists(), "the checkpoint is removed once the maps are written"
-    assert_same_maps(reference, open_result(out))
+    assert_same_maps(as_stored(reference), open_result(out))
 
 
 # --------------------------------------------------------------------------------------------
