@@ -335,7 +335,9 @@ def test_geotiff(tmp_path):
 def test_geotiff_without_rasterio_says_how_to_install(tmp_path, monkeypatch):
     path = write(tmp_path, "dem.tif", "not read")
     monkeypatch.setitem(sys.modules, "rasterio", None)
-    with pytest.raises(MissingDependencyError, match=r"dem.tif needs rasterio.*pip install '\.\[geo\]'"):
+    with pytest.raises(
+        MissingDependencyError, match=r"dem.tif needs rasterio.*pip install '\.\[geo\]'"
+    ):
         read_dem(path)
 
 
