@@ -282,7 +282,7 @@ def run(scenario_file, output, overrides, render_path, member, force_progress, q
 def _crs_name(ds) -> str:
     """Name of a result's CRS, or a note that it has none."""
     if "spatial_ref" not in ds.variables:
-        return "none (a synthetic terrain in local metres)"
+        return "none (the terrain has no CRS: local metres)"
     import pyproj
 
     return pyproj.CRS.from_user_input(ds["spatial_ref"].attrs["crs_wkt"]).name
