@@ -6,7 +6,7 @@ snake-case names with CF metadata. Every name a user can meet is defined here on
 
 from __future__ import annotations
 
-__all__ = ["LANDLAB_FIELDS", "VARIABLES", "variable_attrs"]
+__all__ = ["LANDLAB_FIELDS", "SINGLE_PRECISION", "VARIABLES", "variable_attrs"]
 
 #: Landlab node fields: name -> (units, doc)
 LANDLAB_FIELDS: dict[str, tuple[str, str]] = {
@@ -56,6 +56,30 @@ VARIABLES: dict[str, dict[str, str]] = {
     "failure_parameters": {"long_name": "drawn parameters of the failed member, JSON", "units": ""},
     "failure_attempts": {"long_name": "attempts before the member was recorded", "units": "1"},
 }
+
+#: Variables stored as float32 in files: elevation, thicknesses, temperatures, times after
+#: onset and probabilities, whose uncertainty is far above float32's 6e-8 relative
+#: resolution (an elevation of 4000 m to 0.25 mm where DEMs are good to a metre, a 10-day
+#: arrival time to 0.06 s, a 10 m thickness to 1 µm). Coordinates and vent positions stay
+#: float64: a UTM northing of 7.6e6 m would keep only 0.5 m in float32.
+SINGLE_PRECISION: frozenset[str] = frozenset(
+    {
+        "topographic__elevation",
+        "lava_thickness",
+        "max_lava_thickness",
+        "arrival_time",
+        "lava_thickness_snapshots",
+        "lava_temperature",
+        "max_surface_temperature",
+        "deposit_thickness",
+        "inundation_probability",
+        "arrival_probability",
+        "arrival_time_quantile",
+        "mean_thickness",
+        "max_thickness_quantile",
+        "vent_density",
+    }
+)
 
 
 def variable_attrs(name: str) -> dict[str, str]:

@@ -24,6 +24,7 @@ from lavahazard.cli import EXIT_USER_ERROR, main
 from lavahazard.ensemble import load_scenario, member_parameters, member_scenario, run_ensemble
 from lavahazard.ensemble.checkpoint import read_checkpoint
 from lavahazard.errors import OutputError
+from lavahazard.fields import SINGLE_PRECISION
 from lavahazard.io import open_result
 from lavahazard.simulation import simulate
 
@@ -95,6 +96,15 @@ def assert_same_maps(a: xr.Dataset, b: xr.Dataset):
         assert int(a.attrs[key]) == int(b.attrs[key]), key
 
 
+def as_stored(ds: xr.Dataset) -> xr.Dataset:
+    """``ds`` as its file holds it: the maps the files keep in single precision as float32."""
+    out = ds.copy()
+    for name in ds.data_vars:
+        if name in SINGLE_PRECISION:
+            out[name] = ds[name].astype(np.float32)
+    return out
+
+
 def member_id(scenario) -> int:
     return int(scenario.run.name.rsplit("-", 1)[1])
 
@@ -122,6 +132,18 @@ def nan_for(scenario, *, member):
     ds = simulate(scenario)
     if member_id(scenario) == member:
         ds["max_lava_thickness"][5, 5] = np.nan
+    return ds
+
+
+def slow_logged(scenario, *, folder):
+    """Log each member's start, end and worker; the sleep leaves work for joining workers."""
+    from distributed import get_worker
+
+    start = time.time()
+    time.sleep(1.5)
+    ds = simulate(scenario)
+    record = {"start": start, "end": time.time(), "worker": get_worker().address}
+    Path(folder, f"{member_id(scenario)}.json").write_text(json.dumps(record))
     return ds
 
 
@@ -181,7 +203,10 @@ def test_member_k_is_its_own_child_stream_and_reruns_alone(scenario_file, scenar
     assert result.exit_code == 0, result.output
     alone = open_result(out)
     direct = simulate(member_scenario(scenario, k))
-    np.testing.assert_array_equal(alone["max_lava_thickness"], direct["max_lava_thickness"])
+    # the file holds the maps in float32 (lavahazard.fields.SINGLE_PRECISION)
+    np.testing.assert_array_equal(
+        alone["max_lava_thickness"], direct["max_lava_thickness"].astype(np.float32)
+    )
     assert alone.attrs["title"].endswith("plane_hazard-member-7")
     assert float(alone["vent_x"][0]) == params["vents.0.x"]
 
@@ -316,6 +341,42 @@ def test_a_worker_that_dies_is_replaced_and_its_member_rerun(scenario, reference
     assert_same_maps(reference, ds)
 
 
+def test_workers_joining_a_running_ensemble_get_members(scenario, reference, tmp_path):
+    """dask-jobqueue and adaptive clusters add workers during a run: they must get members."""
+    import threading
+
+    from distributed import LocalCluster
+
+    log = tmp_path / "members"
+    log.mkdir()
+    scheduler_file = tmp_path / "scheduler.json"
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+        scheduler_kwargs={"scheduler_file": str(scheduler_file)},
+    ) as cluster:  # fmt: skip
+
+        def grow():  # once the one worker has finished a member, the cluster grows to three
+            while not any(log.iterdir()):
+                time.sleep(0.05)
+            cluster.scale(3)
+
+        threading.Thread(target=grow, daemon=True).start()
+        ds = run_ensemble(
+            scenario,
+            scheduler_file=scheduler_file,
+            simulator=functools.partial(slow_logged, folder=str(log)),
+        )
+    records = [json.loads(p.read_text()) for p in log.iterdir()]
+    assert len(records) == MEMBERS
+    assert len({r["worker"] for r in records}) == 3, "a worker that joined got no member"
+    # the queue followed the cluster: at some moment three members ran at once (a queue
+    # sized for the one worker at the start holds two)
+    events = sorted([(r["start"], 1) for r in records] + [(r["end"], -1) for r in records])
+    running = np.cumsum([step for _, step in events])
+    assert running.max() == 3
+    assert_same_maps(reference, ds)
+
+
 def test_an_interrupted_run_resumes_to_the_same_maps(scenario, reference, tmp_path):
     ckpt = tmp_path / "hazard.checkpoint.npz"
     with pytest.raises(KeyboardInterrupt):
@@ -362,7 +423,7 @@ def test_a_killed_process_resumes_from_its_last_checkpoint(scenario_file, refere
     assert result.exit_code == 0, result.output
     assert "resuming from" in result.output
     assert not ckpt.exists(), "the checkpoint is removed once the maps are written"
-    assert_same_maps(reference, open_result(out))
+    assert_same_maps(as_stored(reference), open_result(out))
 
 
 # --------------------------------------------------------------------------------------------
@@ -377,7 +438,12 @@ def test_ensemble_command_errors_are_one_line(scenario_file, tmp_path):
     result = runner.invoke(
         main, ["ensemble", str(scenario_file), "--workers", "2", "--scheduler", "tcp://x:1"]
     )
-    assert result.exit_code == EXIT_USER_ERROR and "not both" in result.output
+    assert result.exit_code == EXIT_USER_ERROR and "not several" in result.output
+    result = runner.invoke(
+        main, ["ensemble", str(scenario_file), "--scheduler-file", str(tmp_path / "none.json")]
+    )
+    assert result.exit_code == EXIT_USER_ERROR
+    assert f"error: Dask scheduler file {tmp_path / 'none.json'} does not exist" in result.stderr
     plain = ROOT / "scenarios" / "inclined_plane.toml"
     result = runner.invoke(main, ["ensemble", str(plain), "-o", str(tmp_path / "x.nc")])
     assert result.exit_code == EXIT_USER_ERROR
