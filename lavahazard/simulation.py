@@ -14,6 +14,7 @@ import signal
 import threading
 import time as _time
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -21,6 +22,13 @@ from .effects import Effects
 from .errors import LavaHazardWarning, ScenarioError
 from .maps import build_dataset
 from .recording import GridRecorder
+from .run_checkpoint import (
+    CHECKPOINT_EVERY_S,
+    LoopPosition,
+    read_run_checkpoint,
+    restore_state,
+    write_run_checkpoint,
+)
 from .solver import LavaProperties, Numerics, SPHSolver, default_min_separation
 from .terrain import load_terrain, terrain_arrays
 from .vents import Vent, lattice_in_box, lattice_in_cylinder
@@ -197,7 +205,10 @@ def _interrupt_between_steps():
         signal.signal(signal.SIGINT, previous)
 
 
-def simulate(scenario, *, progress: bool = False, grid=None):
+def simulate(
+    scenario, *, progress: bool = False, grid=None, checkpoint=None,
+    checkpoint_every: float = CHECKPOINT_EVERY_S, resume: bool = False,
+):  # fmt: skip
     """Run one eruption and return its results on the terrain raster.
 
     Parameters
@@ -208,6 +219,14 @@ def simulate(scenario, *, progress: bool = False, grid=None):
         Show a progress bar (simulated time, active particles, step).
     grid : landlab.RasterModelGrid, optional
         Terrain to use instead of the scenario's.
+    checkpoint : str or os.PathLike, optional
+        Write the whole run state there every ``checkpoint_every`` seconds of wall time, at
+        a record boundary (:mod:`lavahazard.run_checkpoint`); the file is left in place.
+    checkpoint_every : float
+        Wall time (s) between checkpoints; 0 writes one at every record boundary.
+    resume : bool
+        Continue from ``checkpoint`` when it exists (the same scenario's); the results are
+        those of the uninterrupted run, bit for bit, except the wall-time attributes.
 
     Returns
     -------
@@ -231,6 +250,10 @@ def simulate(scenario, *, progress: bool = False, grid=None):
     """
     t_start = _time.perf_counter()
     solver, grid, crs = build_solver(scenario, grid)
+    if checkpoint_every < 0.0 or not math.isfinite(checkpoint_every):
+        raise ScenarioError(
+            f"checkpoint_every = {checkpoint_every} s: give a finite number of seconds >= 0"
+        )
     duration = float(scenario.run.duration)
     outs = scenario.output
     recorder = GridRecorder(
@@ -251,9 +274,23 @@ def simulate(scenario, *, progress: bool = False, grid=None):
             desc=scenario.run.name,
             bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}{postfix}]",
         )
+    position = None
+    if resume and checkpoint is not None and Path(checkpoint).expanduser().exists():
+        records, arrays, position, _ = read_run_checkpoint(checkpoint, scenario)
+        restore_state(solver, recorder, records, arrays)
+        t_start -= position.wall_time_s
+        if bar is not None:
+            bar.update(solver.t)
+    on_boundary = None
+    if checkpoint is not None:
+        on_boundary = _Checkpointer(
+            checkpoint, checkpoint_every, scenario, solver, recorder, t_start
+        )
     try:
         with _interrupt_between_steps() as check_interrupt:
-            stop_reason = _run_loop(solver, recorder, stops, interval, bar, check_interrupt)
+            stop_reason = _run_loop(
+                solver, recorder, stops, interval, bar, check_interrupt, position, on_boundary
+            )
     except SystemError as exc:
         # Ctrl-C while a Numba kernel runs surfaces as a SystemError caused by the KeyboardInterrupt
         if isinstance(exc.__cause__ or exc.__context__, KeyboardInterrupt):
@@ -265,15 +302,39 @@ def simulate(scenario, *, progress: bool = False, grid=None):
     return _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_start)
 
 
-def _run_loop(solver, recorder, stops, interval, bar, check_interrupt):
+class _Checkpointer:
+    """Writes the run checkpoint at a record boundary once ``every`` seconds of wall time passed."""
+
+    def __init__(self, path, every, scenario, solver, recorder, t_start):
+        self.path, self.every, self.t_start = path, float(every), t_start
+        self.scenario, self.solver, self.recorder = scenario, solver, recorder
+        self.last = _time.perf_counter()
+
+    def __call__(self, stop_index, last_record):
+        now = _time.perf_counter()
+        if now - self.last < self.every:
+            return
+        position = LoopPosition(stop_index, last_record, now - self.t_start)
+        write_run_checkpoint(self.path, self.scenario, self.solver, self.recorder, position)
+        self.last = _time.perf_counter()
+
+
+def _run_loop(solver, recorder, stops, interval, bar, check_interrupt, position=None,
+              on_boundary=None):  # fmt: skip
     """Step the solver through the output times, recording as it goes.
 
-    Return the early-stop reason.
+    ``position`` (a :class:`~lavahazard.run_checkpoint.LoopPosition`) continues a restored
+    run; ``on_boundary(stop_index, last_record)`` is called at each record boundary the run
+    goes on from (where a checkpoint is taken). Return the early-stop reason.
     """
     stop_reason = None
-    recorder.record(0.0, solver)
-    last_record = 0.0
-    for stop in stops:
+    if position is None:
+        recorder.record(0.0, solver)
+        first, last_record = 0, 0.0
+    else:
+        first, last_record = position.stop_index, position.last_record
+    for i_stop in range(first, len(stops)):
+        stop = stops[i_stop]
         tol_stop = 1e-9 * max(stop, 1.0)
         while solver.t < stop - tol_stop:
             # to the output time, or to the next record: the solver's steps in one call
@@ -298,6 +359,8 @@ def _run_loop(solver, recorder, stops, interval, bar, check_interrupt):
             stop_reason = solver.stop_reason()
             if stop_reason is not None:
                 break
+            if on_boundary is not None:
+                on_boundary(i_stop, last_record)
         if stop_reason is not None:
             recorder.record(solver.t, solver)
             # nothing moves any more: later snapshots are the state now
