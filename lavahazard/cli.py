@@ -26,6 +26,9 @@ __all__ = ["main"]
 EXIT_USER_ERROR = 2
 #: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
 EXIT_INTERRUPTED = 130
+#: Minutes of wall time between two checkpoints of ``lavahazard run`` by default
+#: (:data:`lavahazard.run_checkpoint.CHECKPOINT_EVERY_S`; not imported, to keep ``--help`` light).
+CHECKPOINT_EVERY_MIN = 10.0
 #: Folder of ``lavahazard run`` outputs when ``-o`` is not given.
 DEFAULT_OUTPUT_DIR = Path("lavahazard_output")
 
@@ -141,12 +144,34 @@ def main():
     metavar="K",
     help="Run member K (from 0) of the scenario's [ensemble] alone, as the ensemble runs it.",
 )
+@click.option(
+    "--resume", is_flag=True, help="Continue from the checkpoint of a stopped run, if there is one."
+)
+@click.option(
+    "--checkpoint",
+    "checkpoint_path",
+    type=click.Path(path_type=Path),
+    metavar="FILE.npz",
+    help="Checkpoint file [default: OUT.nc.checkpoint.npz next to the output].",
+)
+@click.option(
+    "--checkpoint-every",
+    type=click.FloatRange(min=0.0),
+    default=CHECKPOINT_EVERY_MIN,
+    show_default=True,
+    metavar="MINUTES",
+    help="Wall time between checkpoints (0: at every record).",
+)
 @_user_errors
-def run(scenario_file, output, overrides, render_path, quiet, member):
+def run(scenario_file, output, overrides, render_path, quiet, member, resume, checkpoint_path,
+        checkpoint_every):  # fmt: skip
     """Simulate a scenario and write the hazard maps to NetCDF.
 
     Without SCENARIO.toml, runs the built-in synthetic stratovolcano. The scenario and the
-    output paths are checked before the simulation starts.
+    output paths are checked before the simulation starts. The whole run state is
+    checkpointed every --checkpoint-every minutes of wall time; after a crash, the same
+    command with --resume continues from the checkpoint to the results an uninterrupted
+    run gives. The checkpoint is removed once the output is written.
     """
     from . import io
 
@@ -168,18 +193,30 @@ def run(scenario_file, output, overrides, render_path, quiet, member):
             raise click.BadParameter(
                 "the picture cannot overwrite the NetCDF output", param_hint="--render"
             )
+    from .run_checkpoint import default_checkpoint_path
+
+    ckpt = io.check_output_path(checkpoint_path or default_checkpoint_path(out))
+    if ckpt in (out, picture):
+        raise click.BadParameter(
+            "the checkpoint cannot overwrite an output", param_hint="--checkpoint"
+        )
 
     from .simulation import simulate
 
     if not quiet:
+        start = f"resuming from {ckpt}" if resume and ckpt.exists() else f"checkpoint {ckpt}"
         click.echo(
             f"lavahazard {__version__}: {scenario.run.name!r} from {scenario.source}, "
-            f"{scenario.run.duration:g} s of simulated time -> {out}"
+            f"{scenario.run.duration:g} s of simulated time -> {out} ({start})"
         )
     written = []
     try:
-        ds = simulate(scenario, progress=not quiet)
+        ds = simulate(
+            scenario, progress=not quiet, checkpoint=ckpt,
+            checkpoint_every=60.0 * checkpoint_every, resume=resume,
+        )  # fmt: skip
         io.write_netcdf(ds, out)
+        ckpt.unlink(missing_ok=True)
         written.append(out)
         if picture is not None:
             from .render import hazard_map
@@ -191,7 +228,8 @@ def run(scenario_file, output, overrides, render_path, quiet, member):
             raise
         if written:
             raise _Interrupted(f"{out} was written; the picture {picture} was not") from None
-        raise _Interrupted(f"no output written ({out} left as it was)") from None
+        kept = f"; {ckpt} is kept: add --resume to continue" if ckpt.exists() else ""
+        raise _Interrupted(f"no output written ({out} left as it was){kept}") from None
     if not quiet:
         click.echo(_run_summary(ds, written))
 

@@ -122,6 +122,9 @@ def atomic_output(path: str | os.PathLike, *, what: str = "file", suffix: str = 
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
         os.replace(tmp, out)
+    except OutputError:  # the writer's own message already names the file
+        _remove_quietly(tmp)
+        raise
     except OSError as exc:
         _remove_quietly(tmp)
         raise OutputError(f"cannot write the {what} to {out}: {exc}") from exc
@@ -173,7 +176,10 @@ def write_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:
         try:
             ds.to_netcdf(tmp, engine=_ENGINE, format=_FORMAT, encoding=_encoding(ds))
         except RuntimeError as exc:  # netCDF4 reports HDF5 failures as RuntimeError
-            raise OutputError(f"cannot write {out}: {exc}") from exc
+            # HDF5 hides the system's reason (ENOSPC, EFBIG) behind "HDF error"
+            raise OutputError(
+                f"cannot write {out}: {exc} (a full disk, a file-size limit or a vanished folder)"
+            ) from exc
     return out
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .effects import Effects
-from .errors import LavaHazardWarning, ScenarioError
+from .errors import LavaHazardWarning, OutputError, ScenarioError, SolverError
 from .maps import build_dataset
 from .recording import GridRecorder
 from .run_checkpoint import (
@@ -33,7 +33,7 @@ from .solver import LavaProperties, Numerics, SPHSolver, default_min_separation
 from .terrain import load_terrain, terrain_arrays
 from .vents import Vent, lattice_in_box, lattice_in_cylinder
 
-__all__ = ["simulate", "build_solver", "post_eruption_terrain"]
+__all__ = ["simulate", "build_solver", "check_finite_maps", "post_eruption_terrain"]
 
 #: Steps the solver takes in one call between records, at most: the progress bar and a
 #: Ctrl-C are served between calls (a few tenths of a second of compiled steps).
@@ -286,6 +286,8 @@ def simulate(
         on_boundary = _Checkpointer(
             checkpoint, checkpoint_every, scenario, solver, recorder, t_start
         )
+        if position is not None:
+            on_boundary.written_t = solver.t
     try:
         with _interrupt_between_steps() as check_interrupt:
             stop_reason = _run_loop(
@@ -309,13 +311,25 @@ class _Checkpointer:
         self.path, self.every, self.t_start = path, float(every), t_start
         self.scenario, self.solver, self.recorder = scenario, solver, recorder
         self.last = _time.perf_counter()
+        self.written_t = None
 
     def __call__(self, stop_index, last_record):
         now = _time.perf_counter()
         if now - self.last < self.every:
             return
         position = LoopPosition(stop_index, last_record, now - self.t_start)
-        write_run_checkpoint(self.path, self.scenario, self.solver, self.recorder, position)
+        try:
+            write_run_checkpoint(self.path, self.scenario, self.solver, self.recorder, position)
+        except OutputError as exc:
+            kept = (
+                f"the checkpoint of t = {self.written_t:.6g} s is kept: --resume continues from it"
+                if self.written_t is not None
+                else "no checkpoint of this run was written"
+            )
+            raise OutputError(
+                f"{exc}; the run stopped at t = {self.solver.t:.6g} s, {kept}"
+            ) from exc
+        self.written_t = self.solver.t
         self.last = _time.perf_counter()
 
 
@@ -396,6 +410,7 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
     if len(recorder.snapshot_times):
         data_vars["lava_thickness_snapshots"] = recorder.snapshots
         time = recorder.snapshot_times
+    check_finite_maps(data_vars, x, y, solver.t)
     attrs = {
         "title": f"lavahazard simulation: {scenario.run.name}",
         "history": "lavahazard.simulate",
@@ -450,6 +465,32 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
     return build_dataset(
         x=x, y=y, data_vars=data_vars, time=time, crs=crs, attrs=attrs, scenario_text=scenario.text
     )
+
+
+#: The maps that hold a number at every node (NaN in the others means "no lava" or "no data").
+FINITE_MAPS = (
+    "lava_thickness", "max_lava_thickness", "deposit_thickness", "lava_thickness_snapshots",
+)  # fmt: skip
+
+
+def check_finite_maps(data_vars, x, y, t):
+    """Raise :class:`~lavahazard.errors.SolverError` if a thickness map holds a non-finite value.
+
+    The solver stops itself on a non-finite velocity; this is the last guard before maps are
+    handed on as results, naming the map, the first bad node's position and the time.
+    """
+    for name in FINITE_MAPS:
+        if name not in data_vars:
+            continue
+        a = np.asarray(data_vars[name])
+        bad = np.argwhere(~np.isfinite(a))
+        if bad.size:
+            r, c = bad[0][-2:]
+            raise SolverError(
+                f"the map {name} is not finite at node ({x[c]:.2f}, {y[r]:.2f}) m "
+                f"({len(bad)} values) at t = {t:.6g} s: the solver's state went non-finite; "
+                "no maps are written"
+            )
 
 
 def post_eruption_terrain(ds):

@@ -254,6 +254,15 @@ GRID_NEWTON_ACCEPT = 1.0e3  # a stage is converged at this many times solver_tol
 _BASE_FIELDS = ("x", "y", "volume", "thickness", "smoothing", "ux", "uy")
 
 
+def non_finite_message(t, particle, n, x, y, thickness) -> str:
+    """The :class:`~lavahazard.errors.SolverError` message of a state that went non-finite."""
+    return (
+        f"the solver went non-finite at t = {t:.6g} s: particle {particle} of {n}, at "
+        f"({x:.2f}, {y:.2f}) m with thickness {thickness:.3g} m, got a non-finite velocity; "
+        "no maps are written. Lower [numerics] cfl or c_diff, or check the lava's properties"
+    )
+
+
 class SPHSolver:
     """Lagrangian shallow-layer lava solver on a raster terrain.
 
@@ -920,8 +929,12 @@ class SPHSolver:
             step = self._implicit_grid if self.numerics.implicit_solve == "grid" else self._implicit
             ux, uy, mob, dt = step(dt_cap)
             gx, gy = self._implicit_gradient
-            if not (np.all(np.isfinite(ux)) and np.all(np.isfinite(uy))):
-                raise SolverError(f"non-finite velocity at t = {self.t:.6g} s ({self.n} particles)")
+            bad = np.flatnonzero(~(np.isfinite(ux) & np.isfinite(uy)))
+            if bad.size:
+                i = int(bad[0])
+                raise SolverError(
+                    non_finite_message(self.t, i, self.n, self.x[i], self.y[i], self.thickness[i])
+                )
             if not fx.inertia:
                 # the lubrication law's range (the advisory)
                 rx, ry = self.__dict__.pop("_reynolds_velocity", (ux, uy))
@@ -944,6 +957,7 @@ class SPHSolver:
             c.dt_min = min(c.dt_min, dt)
             c.dt_max = max(c.dt_max, dt)
             c.dt_last = dt
+            x_old, y_old = self.x, self.y
             if self.n:
                 self.ux, self.uy = ux, uy
                 self.x = self.x + dt * ux
@@ -951,6 +965,13 @@ class SPHSolver:
             if self.numerics.min_separation > 0.0 and self.n:
                 self.x = self.x + px
                 self.y = self.y + py
+            # a non-finite position would be counted as outflow by the next removal
+            bad = np.flatnonzero(~(np.isfinite(self.x) & np.isfinite(self.y)))
+            if bad.size:
+                i = int(bad[0])
+                raise SolverError(
+                    non_finite_message(self.t, i, self.n, x_old[i], y_old[i], self.thickness[i])
+                )
         else:
             self.counters.n_steps += 1
         new_x, new_y = self.emitter.emit(self.t, self.t + dt, self.x, self.y)
@@ -1124,7 +1145,7 @@ class SPHSolver:
             )  # fmt: skip
         r["share_time"] = float(fc[ex.FC_RE_SHARE_TIME])
         if status == ex.NON_FINITE:
-            raise SolverError(f"non-finite velocity at t = {self.t:.6g} s ({self.n} particles)")
+            raise SolverError(non_finite_message(self.t, int(info[1]), int(info[0]), *info[2:5]))
         if status == ex.RUNAWAY:
             self._raise_runaway(*info[:5])
         if status == ex.DT_COLLAPSE:

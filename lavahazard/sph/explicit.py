@@ -48,7 +48,7 @@ REACHED = 0  #: ``t_end`` reached
 STEP_LIMIT = 1  #: ``max_steps`` steps taken
 STOPPED = 2  #: no lava left to move (none, or all at rest) and no vent erupting
 NEED_CANDIDATES = 3  #: a vent's candidate queue cannot cover the next step (``info[0:2]``)
-NON_FINITE = -1  #: a velocity is not finite
+NON_FINITE = -1  #: a velocity or push is not finite (``info``: n, particle, x, y, thickness)
 DT_COLLAPSE = -2  #: the step fell below its floor (``info`` says where)
 RUNAWAY = -3  #: a speed beyond any physical bound (``info``: speed, bound, x, y, thickness)
 
@@ -202,6 +202,28 @@ def _prepare(
 
 
 @nb.njit(**JIT)
+def _first_non_finite(ax, ay, bx, by):
+    """Index of the first particle with a non-finite entry in any of four arrays, or -1."""
+    for i in range(ax.shape[0]):
+        if not (
+            math.isfinite(ax[i]) and math.isfinite(ay[i])
+            and math.isfinite(bx[i]) and math.isfinite(by[i])
+        ):  # fmt: skip
+            return i
+    return -1
+
+
+@nb.njit(**JIT)
+def _where(info, n, i, x, y, thickness):
+    """``info`` of a NON_FINITE stop: particles, the particle, its position and thickness."""
+    info[0] = n
+    info[1] = i
+    info[2] = x[i]
+    info[3] = y[i]
+    info[4] = thickness[i]
+
+
+@nb.njit(**JIT)
 def _max_rate(vent_times, vent_rates, vent_offsets, t):
     q = 0.0
     for k in range(vent_offsets.shape[0] - 1):
@@ -350,9 +372,10 @@ def advance(
                 elevation, grad_x, grad_y, tx0, ty0, tdx, well_balanced, correct, adjoint,
                 rheology, density, gravity, mu0, tau0, viscosity_law, yield_law, nm,
             )  # fmt: skip
-            if not (np.all(np.isfinite(vx)) and np.all(np.isfinite(vy))):
+            i_bad = _first_non_finite(vx, vy, px, py)
+            if i_bad >= 0:
                 status = NON_FINITE
-                info[0] = n
+                _where(info, n, i_bad, x, y, thickness)
                 break
             speed2 = vx * vx + vy * vy
             i_fast = int(np.argmax(speed2))
@@ -487,6 +510,11 @@ def advance(
                     elevation, grad_x, grad_y, tx0, ty0, tdx, well_balanced, correct, adjoint,
                     rheology, density, gravity, mu0, tau0, viscosity_law, yield_law, nm,
                 )  # fmt: skip
+                i_bad = _first_non_finite(u1x, u1y, u1x, u1y)
+                if i_bad >= 0:  # the run ends with an error: the state is not handed on
+                    status = NON_FINITE
+                    _where(info, n, i_bad, x0, y0, thickness)
+                    break
                 ux = 0.5 * (u0x + u1x)
                 uy = 0.5 * (u0y + u1y)
                 x = x0 + dt * ux
