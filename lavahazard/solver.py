@@ -254,11 +254,11 @@ GRID_NEWTON_ACCEPT = 1.0e3  # a stage is converged at this many times solver_tol
 _BASE_FIELDS = ("x", "y", "volume", "thickness", "smoothing", "ux", "uy")
 
 
-def non_finite_message(t, particle, n, x, y, thickness) -> str:
+def non_finite_message(t, particle, n, x, y, thickness, what="velocity") -> str:
     """The :class:`~lavahazard.errors.SolverError` message of a state that went non-finite."""
     return (
         f"the solver went non-finite at t = {t:.6g} s: particle {particle} of {n}, at "
-        f"({x:.2f}, {y:.2f}) m with thickness {thickness:.3g} m, got a non-finite velocity; "
+        f"({x:.2f}, {y:.2f}) m with thickness {thickness:.3g} m, has a non-finite {what}; "
         "no maps are written. Lower [numerics] cfl or c_diff, or check the lava's properties"
     )
 
@@ -926,6 +926,15 @@ class SPHSolver:
         fx = self.effects
         dt = min(dt_cap, self._emission_limit())
         if self.n:
+            # a non-finite particle would reach the sparse solve, which fails without saying where
+            state = np.isfinite(self.volume) & np.isfinite(self.thickness)
+            bad = np.flatnonzero(~state)
+            if bad.size:
+                i = int(bad[0])
+                raise SolverError(
+                    non_finite_message(self.t, i, self.n, self.x[i], self.y[i],
+                                       self.thickness[i], "volume or thickness")
+                )  # fmt: skip
             step = self._implicit_grid if self.numerics.implicit_solve == "grid" else self._implicit
             ux, uy, mob, dt = step(dt_cap)
             gx, gy = self._implicit_gradient

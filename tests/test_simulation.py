@@ -1,5 +1,7 @@
 """The result contract of ``simulate`` and the volume budget with outflow."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -139,3 +141,60 @@ def test_a_runaway_particle_stops_the_run_with_where_it_was(integrator):
     with pytest.raises(lh.SolverError, match=r"ran away at t = [0-9.]+ s: [0-9.e+]+ m/s at \("):
         solver.advance(1200.0)
     assert 600.0 <= solver.t < 1200.0
+
+
+@pytest.mark.parametrize(
+    "numerics",
+    [
+        {"integrator": "euler"},
+        {"integrator": "heun"},
+        {"integrator": "implicit", "implicit_solve": "grid"},
+        {"integrator": "implicit", "implicit_solve": "particles"},
+    ],
+    ids=["euler", "heun", "implicit-grid", "implicit-particles"],
+)
+def test_a_non_finite_state_stops_with_time_particle_and_position(numerics):
+    """A particle whose volume is NaN (a corrupted state) makes its neighbours' velocities
+    non-finite: every integrator stops with a SolverError naming the time, a particle and a
+    position near the NaN one, instead of counting the particle as outflow."""
+    from lavahazard.simulation import build_solver
+
+    sc = _plane_scenario(**{f"numerics.{k}": v for k, v in numerics.items()})
+    solver, _, _ = build_solver(sc)
+    solver.advance(60.0)
+    assert solver.n >= 30
+    i = solver.n // 2
+    x_bad, y_bad = float(solver.x[i]), float(solver.y[i])
+    solver.volume[i] = np.nan
+    solver.prepare()
+    outflow = solver.outflow_volume
+    with pytest.raises(lh.SolverError) as info:
+        solver.advance(80.0)
+    message = str(info.value)
+    found = re.search(
+        r"non-finite at t = ([\d.]+) s: particle (\d+) of (\d+), at \((-?[\d.]+), (-?[\d.]+)\) m",
+        message,
+    )
+    assert found, message
+    t, particle, n, x, y = (float(v) for v in found.groups())
+    assert 60.0 <= t < 80.0 and 0 <= particle < n
+    assert np.hypot(x - x_bad, y - y_bad) <= 2.0 * float(solver.l_max), (x, y, x_bad, y_bad)
+    assert solver.outflow_volume == outflow
+
+
+def test_maps_with_a_non_finite_value_are_not_handed_on():
+    """The last guard before a result: a NaN in a thickness map is an error naming the map and
+    the node; NaN where a map means "no lava" (arrival time) is fine."""
+    from lavahazard.simulation import check_finite_maps
+
+    x, y = np.arange(4) * 5.0, np.arange(3) * 5.0
+    good = {"lava_thickness": np.zeros((3, 4)), "arrival_time": np.full((3, 4), np.nan)}
+    check_finite_maps(good, x, y, 10.0)
+    snaps = np.zeros((2, 3, 4))
+    snaps[1, 2, 1] = np.inf
+    with pytest.raises(
+        lh.SolverError,
+        match=r"lava_thickness_snapshots is not finite at node "
+        r"\(5\.00, 10\.00\) m \(1 values\) at t = 10 s",
+    ):
+        check_finite_maps({**good, "lava_thickness_snapshots": snaps}, x, y, 10.0)
