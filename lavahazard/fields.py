@@ -37,6 +37,32 @@ VARIABLES: dict[str, dict[str, str]] = {
     "lava_temperature": {"long_name": "depth-averaged lava temperature at the end", "units": "K"},
     "max_surface_temperature": {"long_name": "maximum lava temperature over the run", "units": "K"},
     "deposit_thickness": {"long_name": "thickness of solidified lava", "units": "m"},
+    "deposit_thickness_snapshots": {
+        "long_name": "thickness of solidified lava at the snapshot times",
+        "units": "m",
+    },
+    "emitted_volume": {
+        "long_name": "lava volume erupted by the snapshot time (initial body included)",
+        "units": "m3",
+    },
+    "outflow_volume": {
+        "long_name": "lava volume that left the domain by the snapshot time",
+        "units": "m3",
+    },
+    "solidified_volume": {
+        "long_name": "lava volume frozen into the terrain by the snapshot time",
+        "units": "m3",
+    },
+    "raster_volume_error": {
+        "long_name": "relative error of the maps' volume budget: (lava and deposit on the "
+        "raster + outflow - emitted) / emitted",
+        "units": "1",
+    },
+    "raster_volume_tolerance": {
+        "long_name": "tolerance of raster_volume_error from the kernel's quadrature error "
+        "at the raster spacing",
+        "units": "1",
+    },
     "inundation_probability": {"long_name": "probability of inundation", "units": "1"},
     "arrival_probability": {"long_name": "probability of arrival within horizon", "units": "1"},
     "arrival_time_quantile": {

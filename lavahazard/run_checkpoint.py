@@ -8,7 +8,8 @@ saved state back and continues the time loop where it stopped, so a resumed run 
 very steps the uninterrupted one takes and its maps are the same bit for bit (only the
 wall-time attributes differ).
 
-What is saved is every attribute of the solver, of its vents' emitter and of the recorder,
+What is saved is every attribute of the solver, of its vents' emitter, of the recorder and
+of the volume budget's recorder (:class:`lavahazard.budget.VolumeBudget`),
 except the few listed in :data:`REBUILT` that the scenario rebuilds unchanged (the terrain's
 constant parts, the lava and numerics records, the vents, a cache of kernel constants). The
 terrain's elevation is saved, since freezing lava raises it, and so is the emitter's random
@@ -70,6 +71,7 @@ REBUILT = {
     },
     "emitter": {"vents"},
     "recorder": {"terrain"},
+    "budget": set(),
 }  # fmt: skip
 
 
@@ -188,14 +190,17 @@ def _decode(owner, name, spec, arrays):
     return spec["value"]
 
 
-def _objects(solver, recorder):
-    return {"solver": solver, "emitter": solver.emitter, "recorder": recorder}
+def _objects(solver, recorder, budget=None):
+    objects = {"solver": solver, "emitter": solver.emitter, "recorder": recorder}
+    if budget is not None:
+        objects["budget"] = budget
+    return objects
 
 
-def capture_state(solver, recorder) -> tuple[dict, dict]:
+def capture_state(solver, recorder, budget=None) -> tuple[dict, dict]:
     """The run state as ``(records, arrays)``: JSON records by attribute, arrays by key."""
     records, arrays = {}, {}
-    for owner, obj in _objects(solver, recorder).items():
+    for owner, obj in _objects(solver, recorder, budget).items():
         rec = {}
         for name, value in vars(obj).items():
             if name in REBUILT[owner]:
@@ -207,9 +212,9 @@ def capture_state(solver, recorder) -> tuple[dict, dict]:
     return records, arrays
 
 
-def restore_state(solver, recorder, records: dict, arrays: dict) -> None:
-    """Put a captured state back into a solver and recorder freshly built from the scenario."""
-    for owner, obj in _objects(solver, recorder).items():
+def restore_state(solver, recorder, records: dict, arrays: dict, budget=None) -> None:
+    """Put a captured state back into a solver and recorders freshly built from the scenario."""
+    for owner, obj in _objects(solver, recorder, budget).items():
         for name, spec in records[owner].items():
             setattr(obj, name, _decode(owner, name, spec, arrays))
     # in place: the solver's terrain arrays are the grid's and the recorder's too
@@ -219,7 +224,8 @@ def restore_state(solver, recorder, records: dict, arrays: dict) -> None:
 # -- files ----------------------------------------------------------------------------------
 
 
-def write_run_checkpoint(path, scenario, solver, recorder, position: LoopPosition) -> Path:
+def write_run_checkpoint(path, scenario, solver, recorder, position: LoopPosition,
+                         budget=None) -> Path:  # fmt: skip
     """Write the state of a running eruption atomically.
 
     Parameters
@@ -231,6 +237,7 @@ def write_run_checkpoint(path, scenario, solver, recorder, position: LoopPositio
     solver : lavahazard.solver.SPHSolver
     recorder : lavahazard.recording.GridRecorder
     position : LoopPosition
+    budget : lavahazard.budget.VolumeBudget, optional
 
     Returns
     -------
@@ -244,7 +251,7 @@ def write_run_checkpoint(path, scenario, solver, recorder, position: LoopPositio
         a checkpoint already at ``path`` is then left as it was.
     """
     out = Path(os.path.abspath(Path(path).expanduser()))
-    records, arrays = capture_state(solver, recorder)
+    records, arrays = capture_state(solver, recorder, budget)
     meta = {
         "format": _FORMAT,
         "fingerprint": fingerprint(scenario),

@@ -17,9 +17,13 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
+from .budget import VolumeBudget, raster_volume_error, solver_quadrature
+from .budget import tolerance as budget_tolerance
 from .effects import Effects
 from .errors import LavaHazardWarning, OutputError, ScenarioError, SolverError
+from .fields import variable_attrs
 from .maps import build_dataset
 from .recording import GridRecorder
 from .run_checkpoint import (
@@ -262,6 +266,9 @@ def simulate(
         scenario.run.output_times,
         temperature=solver.effects.cooling,
     )
+    budget = VolumeBudget(
+        scenario.run.output_times, solver.terrain.elevation.shape, solver.deposit is not None
+    )
     stops = sorted(set([*scenario.run.output_times, duration]))
     interval = float(outs.record_interval)
     bar = None
@@ -277,22 +284,23 @@ def simulate(
     position = None
     if resume and checkpoint is not None and Path(checkpoint).expanduser().exists():
         records, arrays, position, _ = read_run_checkpoint(checkpoint, scenario)
-        restore_state(solver, recorder, records, arrays)
+        restore_state(solver, recorder, records, arrays, budget)
         t_start -= position.wall_time_s
         if bar is not None:
             bar.update(solver.t)
     on_boundary = None
     if checkpoint is not None:
         on_boundary = _Checkpointer(
-            checkpoint, checkpoint_every, scenario, solver, recorder, t_start
+            checkpoint, checkpoint_every, scenario, solver, (recorder, budget), t_start
         )
         if position is not None:
             on_boundary.written_t = solver.t
     try:
         with _interrupt_between_steps() as check_interrupt:
             stop_reason = _run_loop(
-                solver, recorder, stops, interval, bar, check_interrupt, position, on_boundary
-            )
+                solver, (recorder, budget), stops, interval, bar, check_interrupt, position,
+                on_boundary,
+            )  # fmt: skip
     except SystemError as exc:
         # Ctrl-C while a Numba kernel runs surfaces as a SystemError caused by the KeyboardInterrupt
         if isinstance(exc.__cause__ or exc.__context__, KeyboardInterrupt):
@@ -301,15 +309,15 @@ def simulate(
     finally:
         if bar is not None:
             bar.close()
-    return _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_start)
+    return _result(scenario, solver, recorder, budget, grid, crs, interval, stop_reason, t_start)
 
 
 class _Checkpointer:
     """Writes the run checkpoint at a record boundary once ``every`` seconds of wall time passed."""
 
-    def __init__(self, path, every, scenario, solver, recorder, t_start):
+    def __init__(self, path, every, scenario, solver, recorders, t_start):
         self.path, self.every, self.t_start = path, float(every), t_start
-        self.scenario, self.solver, self.recorder = scenario, solver, recorder
+        self.scenario, self.solver, self.recorders = scenario, solver, recorders
         self.last = _time.perf_counter()
         self.written_t = None
 
@@ -318,8 +326,9 @@ class _Checkpointer:
         if now - self.last < self.every:
             return
         position = LoopPosition(stop_index, last_record, now - self.t_start)
+        recorder, budget = self.recorders
         try:
-            write_run_checkpoint(self.path, self.scenario, self.solver, self.recorder, position)
+            write_run_checkpoint(self.path, self.scenario, self.solver, recorder, position, budget)
         except OutputError as exc:
             kept = (
                 f"the checkpoint of t = {self.written_t:.6g} s is kept: --resume continues from it"
@@ -333,17 +342,26 @@ class _Checkpointer:
         self.last = _time.perf_counter()
 
 
-def _run_loop(solver, recorder, stops, interval, bar, check_interrupt, position=None,
+def _run_loop(solver, recorders, stops, interval, bar, check_interrupt, position=None,
               on_boundary=None):  # fmt: skip
     """Step the solver through the output times, recording as it goes.
 
-    ``position`` (a :class:`~lavahazard.run_checkpoint.LoopPosition`) continues a restored
-    run; ``on_boundary(stop_index, last_record)`` is called at each record boundary the run
-    goes on from (where a checkpoint is taken). Return the early-stop reason.
+    ``recorders`` is the :class:`~lavahazard.recording.GridRecorder` and the
+    :class:`~lavahazard.budget.VolumeBudget` (or None). ``position`` (a
+    :class:`~lavahazard.run_checkpoint.LoopPosition`) continues a restored run;
+    ``on_boundary(stop_index, last_record)`` is called at each record boundary the run goes
+    on from (where a checkpoint is taken). Return the early-stop reason.
     """
+    recorder, budget = recorders
+
+    def record(t):
+        recorder.record(t, solver)
+        if budget is not None:
+            budget.record(t, solver)
+
     stop_reason = None
     if position is None:
-        recorder.record(0.0, solver)
+        record(0.0)
         first, last_record = 0, 0.0
     else:
         first, last_record = position.stop_index, position.last_record
@@ -363,7 +381,7 @@ def _run_loop(solver, recorder, stops, interval, bar, check_interrupt, position=
             if at_stop:
                 solver.t = stop  # land exactly on the output time
             if interval == 0.0 or at_stop or solver.t >= last_record + interval - 1e-12 * stop:
-                recorder.record(solver.t, solver)
+                record(solver.t)
                 last_record = solver.t
             if bar is not None:
                 bar.update(solver.t - bar.n)
@@ -376,14 +394,16 @@ def _run_loop(solver, recorder, stops, interval, bar, check_interrupt, position=
             if on_boundary is not None:
                 on_boundary(i_stop, last_record)
         if stop_reason is not None:
-            recorder.record(solver.t, solver)
+            record(solver.t)
             # nothing moves any more: later snapshots are the state now
             recorder.snapshots[recorder.snapshot_times > solver.t] = recorder.thickness
+            if budget is not None:
+                budget.fill_after(solver.t, solver)
             break
     return stop_reason
 
 
-def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_start):
+def _result(scenario, solver, recorder, budget, grid, crs, interval, stop_reason, t_start):
     """The CF dataset of a finished run."""
     c = solver.counters
     ta = solver.terrain
@@ -409,6 +429,9 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
     time = None
     if len(recorder.snapshot_times):
         data_vars["lava_thickness_snapshots"] = recorder.snapshots
+        data_vars.update(budget.variables())
+        if "deposit_thickness_snapshots" in data_vars:
+            data_vars["deposit_thickness_snapshots"][:, ta.closed] = 0.0
         time = recorder.snapshot_times
     check_finite_maps(data_vars, x, y, solver.t)
     attrs = {
@@ -462,9 +485,40 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
             implicit_dt_over_explicit_limit_max=float(np.max(ratios)),
             implicit_dt_over_explicit_limit_min=extra.get("dt_over_explicit_min", 0.0),
         )
-    return build_dataset(
+    ds = build_dataset(
         x=x, y=y, data_vars=data_vars, time=time, crs=crs, attrs=attrs, scenario_text=scenario.text
     )
+    return _with_raster_budget(ds, scenario, solver)
+
+
+def _with_raster_budget(ds, scenario, solver):
+    """Add the maps' own volume budget (:mod:`lavahazard.budget`), computed from ``ds`` alone.
+
+    Warn when it exceeds its tolerance: the maps then hold less (or more) lava than erupted.
+    """
+    per, final = raster_volume_error(ds)
+    tol_final = float(budget_tolerance(*solver_quadrature(solver), solver.emitted_volume))
+    ds.attrs["final_raster_volume_error"] = final
+    ds.attrs["final_raster_volume_tolerance"] = tol_final
+    worst = (abs(final), tol_final, solver.t)
+    if "time" in ds.dims:
+        ds["raster_volume_error"] = xr.DataArray(
+            per, dims=("time",), attrs=variable_attrs("raster_volume_error")
+        )
+        tol = ds["raster_volume_tolerance"].values
+        over = np.abs(per) / tol
+        if over.size and over.max() > worst[0] / worst[1]:
+            k = int(np.argmax(over))
+            worst = (abs(per[k]), tol[k], float(ds["time"].values[k]))
+    if worst[0] > worst[1]:
+        warnings.warn(
+            f"{scenario.run.name}: the maps hold {worst[0]:.3g} of the erupted volume more or "
+            f"less than erupted at t = {worst[2]:.6g} s (tolerance {worst[1]:.3g}): lava off "
+            "the raster's edge or on nodata nodes (see raster_volume_error)",
+            LavaHazardWarning,
+            stacklevel=4,
+        )
+    return ds
 
 
 #: The maps that hold a number at every node (NaN in the others means "no lava" or "no data").
