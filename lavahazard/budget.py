@@ -99,8 +99,10 @@ N_SIGMA = 5.0
 #: Relative error of the floating-point sums (``~1e-16`` per term over up to 1e8 nodes).
 ROUNDING = 1e-8
 
-_RATIO_TABLE = np.geomspace(0.05, 50.0, 600)
-_TERMS = 40  # lattice vectors per axis: the terms beyond fall as (k l)^-9
+# S has deep, narrow minima (the zeros of J_4 on the nearest shells): a fine table, read by
+# linear interpolation, which overestimates S at a minimum rather than missing it
+_RATIO_TABLE = np.geomspace(0.05, 50.0, 2000)
+_TERMS = 20  # shells |k| dx / 2 pi <= 20: the ones beyond add below 1e-3 of S where S > 1e-8
 
 
 def _kernel_transform(z):
@@ -116,9 +118,15 @@ def _kernel_transform(z):
 def _variance_table():
     p = np.arange(-_TERMS, _TERMS + 1)
     pp, qq = np.meshgrid(p, p)
-    k = np.hypot(pp, qq).ravel()
-    k = k[k > 0.0]
-    return np.array([np.sum(_kernel_transform(2.0 * math.pi * r * k) ** 2) for r in _RATIO_TABLE])
+    m = (pp**2 + qq**2).ravel()
+    # the lattice's shells |k|^2 = p^2 + q^2 (within the disc |k| <= _TERMS), with their counts
+    shells, count = np.unique(m[(m > 0) & (m <= _TERMS**2)], return_counts=True)
+    k = np.sqrt(shells.astype(float))
+    out = np.empty(_RATIO_TABLE.size)
+    for i in range(0, _RATIO_TABLE.size, 500):  # blocks of a few MB
+        z = 2.0 * math.pi * np.outer(_RATIO_TABLE[i : i + 500], k)
+        out[i : i + 500] = (_kernel_transform(z) ** 2) @ count
+    return out
 
 
 def quadrature_variance(ratio):
@@ -132,13 +140,13 @@ def quadrature_variance(ratio):
     Returns
     -------
     ndarray of float
-        ``S``, interpolated (in log-log) in a table of :data:`_RATIO_TABLE`; beyond its ends
-        the end values (``S`` only grows below 0.05, where the kernel is far narrower than a
-        cell, and is below 1e-14 beyond 50).
+        ``S``, interpolated linearly in a table over ``log(l / dx)`` from 0.05 to 50 (the
+        lattice sum on the shells ``p^2 + q^2 <= 400``); beyond its ends the end values
+        (``S`` only grows below 0.05, where the kernel is far narrower than a cell, and is
+        below 1e-14 beyond 50).
     """
-    table = _variance_table()
     r = np.clip(np.asarray(ratio, dtype=float), _RATIO_TABLE[0], _RATIO_TABLE[-1])
-    return np.exp(np.interp(np.log(r), np.log(_RATIO_TABLE), np.log(table)))
+    return np.interp(np.log(r), np.log(_RATIO_TABLE), _variance_table())
 
 
 #: The lattice vectors ``(p, q)`` of :func:`raster_quadrature_error`, one of each pair ``+-k``.

@@ -500,7 +500,7 @@ def _with_raster_budget(ds, scenario, solver):
     tol_final = float(budget_tolerance(*solver_quadrature(solver), solver.emitted_volume))
     ds.attrs["final_raster_volume_error"] = final
     ds.attrs["final_raster_volume_tolerance"] = tol_final
-    worst = (abs(final), tol_final, solver.t)
+    worst = (abs(final), tol_final, solver.t, final)
     if "time" in ds.dims:
         ds["raster_volume_error"] = xr.DataArray(
             per, dims=("time",), attrs=variable_attrs("raster_volume_error")
@@ -509,12 +509,13 @@ def _with_raster_budget(ds, scenario, solver):
         over = np.abs(per) / tol
         if over.size and over.max() > worst[0] / worst[1]:
             k = int(np.argmax(over))
-            worst = (abs(per[k]), tol[k], float(ds["time"].values[k]))
+            worst = (abs(per[k]), tol[k], float(ds["time"].values[k]), per[k])
     if worst[0] > worst[1]:
         warnings.warn(
-            f"{scenario.run.name}: the maps hold {worst[0]:.3g} of the erupted volume more or "
-            f"less than erupted at t = {worst[2]:.6g} s (tolerance {worst[1]:.3g}): lava off "
-            "the raster's edge or on nodata nodes (see raster_volume_error)",
+            f"{scenario.run.name}: at t = {worst[2]:.6g} s the maps hold {worst[0]:.3g} of the "
+            f"erupted volume {'less' if worst[3] < 0.0 else 'more'} than was erupted (tolerance "
+            f"{worst[1]:.3g}): lava off the raster's edge or on nodata nodes (see "
+            "raster_volume_error)",
             LavaHazardWarning,
             stacklevel=4,
         )
