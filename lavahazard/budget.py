@@ -72,7 +72,8 @@ What it catches
 Lava the maps do not hold: a kernel reaching past the raster's edge (its nodes are not there)
 and a deposit on closed (nodata, sea) nodes, which the output sets to zero. These are one-sided
 (``e_k < 0``) and grow with the lava there, while the quadrature error is a random few
-``sigma``; a run whose ``|e_k|`` exceeds the tolerance is reported with a warning.
+``sigma``; the result's ``max_raster_volume_error_ratio`` (the largest ``|e_k|`` over its
+tolerance) above 1 says so, and ``lavahazard run`` prints it.
 """
 
 from __future__ import annotations

@@ -171,7 +171,8 @@ def run(scenario_file, output, overrides, render_path, quiet, member, resume, ch
     output paths are checked before the simulation starts. The whole run state is
     checkpointed every --checkpoint-every minutes of wall time; after a crash, the same
     command with --resume continues from the checkpoint to the results an uninterrupted
-    run gives. The checkpoint is removed once the output is written.
+    run gives. The checkpoint (and any temporary file a killed write of it left) is removed
+    once the output is written.
     """
     from . import io
 
@@ -193,7 +194,7 @@ def run(scenario_file, output, overrides, render_path, quiet, member, resume, ch
             raise click.BadParameter(
                 "the picture cannot overwrite the NetCDF output", param_hint="--render"
             )
-    from .run_checkpoint import default_checkpoint_path
+    from .run_checkpoint import default_checkpoint_path, remove_stale_temporaries
 
     ckpt = io.check_output_path(checkpoint_path or default_checkpoint_path(out))
     if ckpt in (out, picture):
@@ -217,6 +218,7 @@ def run(scenario_file, output, overrides, render_path, quiet, member, resume, ch
         )  # fmt: skip
         io.write_netcdf(ds, out)
         ckpt.unlink(missing_ok=True)
+        remove_stale_temporaries(ckpt)
         written.append(out)
         if picture is not None:
             from .render import hazard_map
@@ -250,6 +252,18 @@ def _run_summary(ds, written) -> str:
         f"  volume: emitted {emitted:.6g} m3 = active {active:.6g} m3 + outflow "
         f"{outflow:.6g} m3{frozen} (relative error {error:.2g})",
     ]
+    if "final_raster_volume_error" in a:
+        ratio = float(a["max_raster_volume_error_ratio"])
+        verdict = (
+            "within its tolerance"
+            if ratio <= 1.0
+            else f"beyond its tolerance ({ratio:.3g} times): lava off the raster's edge or on "
+            "nodata nodes, see raster_volume_error"
+        )
+        lines.append(
+            f"  maps: lava + deposit on the raster + outflow = emitted x (1 "
+            f"{float(a['final_raster_volume_error']):+.2g}) at the end, {verdict}"
+        )
     return "\n".join(lines)
 
 

@@ -51,6 +51,7 @@ __all__ = [
     "default_checkpoint_path",
     "fingerprint",
     "read_run_checkpoint",
+    "remove_stale_temporaries",
     "restore_state",
     "write_run_checkpoint",
 ]
@@ -270,6 +271,20 @@ def write_run_checkpoint(path, scenario, solver, recorder, position: LoopPositio
         with open(tmp, "wb") as f:
             np.savez(f, **payload)
     return out
+
+
+def remove_stale_temporaries(path) -> list[Path]:
+    """Remove the temporary files a killed write of the checkpoint ``path`` left beside it.
+
+    A SIGKILL (or a power cut) inside :func:`write_run_checkpoint` leaves its hidden
+    ``.NAME.<id>.tmp.npz`` file; the checkpoint itself is whole. Returns the files removed.
+    """
+    p = Path(os.path.abspath(Path(path).expanduser()))
+    removed = []
+    for stale in p.parent.glob(f".{p.name}.*.tmp.npz"):
+        stale.unlink(missing_ok=True)
+        removed.append(stale)
+    return removed
 
 
 def read_run_checkpoint(path, scenario) -> tuple[dict, dict, LoopPosition, float]:

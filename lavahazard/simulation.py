@@ -240,7 +240,12 @@ def simulate(
         (when ``[run] output_times`` is set), ``vent_x``/``vent_y``; attributes
         ``wall_time_s``, ``n_steps``, ``particle_steps``, ``emitted_volume_m3``,
         ``active_volume_m3``, ``outflow_volume_m3``, ``volume_error`` and the step
-        statistics.
+        statistics. The maps' own volume budget (:mod:`lavahazard.budget`):
+        ``raster_volume_error`` and ``raster_volume_tolerance`` per snapshot, with
+        ``emitted_volume``, ``outflow_volume``, ``solidified_volume`` (and
+        ``deposit_thickness_snapshots`` with solidification), and the attributes
+        ``final_raster_volume_error``, ``final_raster_volume_tolerance`` and
+        ``max_raster_volume_error_ratio``.
 
     Examples
     --------
@@ -488,37 +493,28 @@ def _result(scenario, solver, recorder, budget, grid, crs, interval, stop_reason
     ds = build_dataset(
         x=x, y=y, data_vars=data_vars, time=time, crs=crs, attrs=attrs, scenario_text=scenario.text
     )
-    return _with_raster_budget(ds, scenario, solver)
+    return _with_raster_budget(ds, solver)
 
 
-def _with_raster_budget(ds, scenario, solver):
+def _with_raster_budget(ds, solver):
     """Add the maps' own volume budget (:mod:`lavahazard.budget`), computed from ``ds`` alone.
 
-    Warn when it exceeds its tolerance: the maps then hold less (or more) lava than erupted.
+    ``raster_volume_error(time)`` with the snapshots; the attributes
+    ``final_raster_volume_error``, ``final_raster_volume_tolerance`` and
+    ``max_raster_volume_error_ratio`` (the largest ``|error| / tolerance`` over the snapshots
+    and the end: above 1, the maps hold less, or more, lava than was erupted).
     """
     per, final = raster_volume_error(ds)
     tol_final = float(budget_tolerance(*solver_quadrature(solver), solver.emitted_volume))
-    ds.attrs["final_raster_volume_error"] = final
-    ds.attrs["final_raster_volume_tolerance"] = tol_final
-    worst = (abs(final), tol_final, solver.t, final)
+    ratios = [abs(final) / tol_final]
     if "time" in ds.dims:
         ds["raster_volume_error"] = xr.DataArray(
             per, dims=("time",), attrs=variable_attrs("raster_volume_error")
         )
-        tol = ds["raster_volume_tolerance"].values
-        over = np.abs(per) / tol
-        if over.size and over.max() > worst[0] / worst[1]:
-            k = int(np.argmax(over))
-            worst = (abs(per[k]), tol[k], float(ds["time"].values[k]), per[k])
-    if worst[0] > worst[1]:
-        warnings.warn(
-            f"{scenario.run.name}: at t = {worst[2]:.6g} s the maps hold {worst[0]:.3g} of the "
-            f"erupted volume {'less' if worst[3] < 0.0 else 'more'} than was erupted (tolerance "
-            f"{worst[1]:.3g}): lava off the raster's edge or on nodata nodes (see "
-            "raster_volume_error)",
-            LavaHazardWarning,
-            stacklevel=4,
-        )
+        ratios.extend(np.abs(per) / ds["raster_volume_tolerance"].values)
+    ds.attrs["final_raster_volume_error"] = final
+    ds.attrs["final_raster_volume_tolerance"] = tol_final
+    ds.attrs["max_raster_volume_error_ratio"] = float(max(ratios))
     return ds
 
 

@@ -2,9 +2,8 @@
 
 The tolerance's two parts are checked against the real interpolation on random particles and
 on lattices; the budget of each case is recomputed from the written file alone and must stay
-within its tolerance at every snapshot and at the end (a LavaHazardWarning, an error under the
-project's pytest settings, would say otherwise); scenes whose maps lose lava (a kernel past the
-raster's edge, a deposit on nodata nodes) must exceed it and warn.
+within its tolerance at every snapshot and at the end; scenes whose maps lose lava (a kernel past
+the raster's edge, a deposit on nodata nodes) must exceed it.
 """
 
 import sys
@@ -20,7 +19,6 @@ from lavahazard.budget import (
     raster_volume_error,
     raster_volume_sigma,
 )
-from lavahazard.errors import LavaHazardWarning
 from lavahazard.io import open_result, write_netcdf
 from lavahazard.sph.interpolation import thickness_at_nodes
 from lavahazard.sph.neighbours import build_cell_list
@@ -113,6 +111,7 @@ def _check_within(ds, tmp_path):
     tol = back["raster_volume_tolerance"].values
     assert np.all(np.abs(per) <= tol), (per, tol)
     assert abs(final) <= ds.attrs["final_raster_volume_tolerance"]
+    assert ds.attrs["max_raster_volume_error_ratio"] <= 1.0
     return per, tol
 
 
@@ -177,9 +176,9 @@ def test_cooling_and_solidification_keep_their_volume_on_the_raster(tmp_path):
 
 
 def _lossy(scenario):
-    with pytest.warns(LavaHazardWarning, match="lava off the raster's edge or on nodata nodes"):
-        ds = lh.simulate(scenario)
+    ds = lh.simulate(scenario)
     per, tol = ds["raster_volume_error"].values, ds["raster_volume_tolerance"].values
+    assert ds.attrs["max_raster_volume_error_ratio"] == pytest.approx(np.max(np.abs(per) / tol))
     return per, tol
 
 

@@ -357,3 +357,21 @@ def test_run_summary_counts_the_solidified_lava():
     text = _run_summary(xr.Dataset(attrs=attrs), ["out.nc"])
     assert "solidified 900 m3" in text
     assert "relative error 2e-16" in text
+
+
+def test_run_summary_says_when_the_maps_lose_lava():
+    """The closing lines give the maps' own budget at the end and whether it kept its tolerance."""
+    import xarray as xr
+
+    from lavahazard.cli import _run_summary
+
+    attrs = {
+        "n_steps": 10, "wall_time_s": 1.0, "particle_steps": 100.0,
+        "emitted_volume_m3": 1000.0, "active_volume_m3": 1000.0, "outflow_volume_m3": 0.0,
+        "volume_error": 0.0, "final_raster_volume_error": -0.012,
+        "max_raster_volume_error_ratio": 3.0,
+    }  # fmt: skip
+    text = _run_summary(xr.Dataset(attrs=attrs), ["out.nc"])
+    assert "emitted x (1 -0.012) at the end, beyond its tolerance (3 times)" in text
+    attrs["max_raster_volume_error_ratio"] = 0.5
+    assert "within its tolerance" in _run_summary(xr.Dataset(attrs=attrs), ["out.nc"])

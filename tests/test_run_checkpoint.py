@@ -244,7 +244,7 @@ def killed(tmp_path_factory):
 def test_sigkill_then_resume_gives_the_uninterrupted_results(killed, tmp_path):
     """``lavahazard run`` killed at a random moment (after its first checkpoint) and run again
     with --resume writes the uninterrupted run's file, every variable bit for bit; the
-    checkpoint is removed once the output is written."""
+    checkpoint, and any temporary file the kill left, is removed once the output is written."""
     run = tmp_path / "run"
     shutil.copytree(killed["out"].parent, run)
     ck = run / killed["ck"].name
@@ -256,7 +256,7 @@ def test_sigkill_then_resume_gives_the_uninterrupted_results(killed, tmp_path):
     assert res.returncode == 0, res.stderr
     assert f"resuming from {ck}" in res.stdout
     assert_same_results(killed["whole"], open_result(out))
-    assert not ck.exists()
+    assert not ck.exists() and _hidden(run) == []
 
 
 def _file_size_limit(limit):
