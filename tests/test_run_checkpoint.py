@@ -345,8 +345,8 @@ def test_a_vanished_output_folder_is_a_clear_error(tmp_path):
 
 
 def test_without_a_checkpoint_resume_starts_from_the_beginning(tmp_path):
-    sc = lh.Scenario.from_toml(_scene(tmp_path, duration=100.0))
+    sc = lh.Scenario.from_toml(_scene(tmp_path, duration=400.0))
     a = lh.simulate(sc)
     b = lh.simulate(sc, checkpoint=tmp_path / "none.npz", resume=True)
     assert_same_results(a, b)
-    assert not (tmp_path / "none.npz").exists()  # 100 s of simulated time: under 10 minutes
+    assert not (tmp_path / "none.npz").exists()  # a run of a few seconds: no checkpoint due
