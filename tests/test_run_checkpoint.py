@@ -350,3 +350,39 @@ def test_without_a_checkpoint_resume_starts_from_the_beginning(tmp_path):
     b = lh.simulate(sc, checkpoint=tmp_path / "none.npz", resume=True)
     assert_same_results(a, b)
     assert not (tmp_path / "none.npz").exists()  # a run of a few seconds: no checkpoint due
+
+
+@pytest.mark.parametrize("integrator", ["euler", "heun", "implicit"])
+def test_the_run_state_does_not_grow_with_the_steps(integrator):
+    """The memory a run keeps, measured as its whole checkpointed state (every attribute of the
+    solver, emitter, recorder and budget), is the same after 10x more steps of a fixed body of
+    lava (80 particles, steps capped at 0.01 s): within 1 kB, the digits of the counters.
+    ``benchmarks/bench_memory.py`` measures the process's peak RSS (flat from 1e4 to 1e6 steps)."""
+    import json
+
+    from lavahazard.budget import VolumeBudget
+    from lavahazard.run_checkpoint import capture_state
+
+    data = {
+        "run": {"duration": 1e6, "output_times": []},
+        "terrain": {"kind": "flat", "shape": [61, 61], "spacing": 2.0},
+        "lava": {"viscosity": 1.0e5},
+        "initial": {"shape": "cylinder", "x": 60.0, "y": 60.0, "radius": 10.0, "thickness": 2.0},
+        "numerics": {"particle_spacing": 2.0, "max_dt": 0.01, "integrator": integrator},
+    }
+    solver, _, _ = simulation.build_solver(lh.Scenario.from_dict(data))
+    recorder = GridRecorder(solver.terrain, 0.1, [], temperature=False)
+    budget = VolumeBudget([], solver.terrain.elevation.shape)
+
+    def size():
+        records, arrays = capture_state(solver, recorder, budget)
+        return sum(a.nbytes for a in arrays.values()) + len(json.dumps(records))
+
+    steps = 200 if integrator == "implicit" else 2000
+    solver.advance(1e9, max_steps=steps)
+    recorder.record(solver.t, solver)
+    before = size()
+    solver.advance(1e9, max_steps=10 * steps)
+    recorder.record(solver.t, solver)
+    assert solver.counters.n_steps == 11 * steps and solver.n == 80
+    assert abs(size() - before) < 1000
