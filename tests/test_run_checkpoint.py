@@ -3,8 +3,9 @@
 A resumed run must give the uninterrupted run's maps bit for bit. The in-process tests stop a
 run at a chosen record boundary right after its checkpoint is written; the command-line tests
 kill a real ``lavahazard run`` with SIGKILL at a random moment, and make writes fail at the
-operating-system level (a file-size limit, ``RLIMIT_FSIZE``, turns a write past it into
-``EFBIG``; a removed folder), not through a mock of the writer.
+operating-system level (a full tmpfs mounted in a private namespace, ``ENOSPC``; a file-size
+limit, ``RLIMIT_FSIZE``, which turns a write past it into ``EFBIG``; a removed folder), not
+through a mock of the writer.
 """
 
 import random
@@ -291,6 +292,52 @@ def test_a_checkpoint_that_cannot_be_written_keeps_the_last_good_one(killed, tmp
     res = _run(args)
     assert res.returncode == 0, res.stderr
     assert_same_results(killed["whole"], open_result(out))
+
+
+def _namespaces_work():
+    if shutil.which("unshare") is None:
+        return False
+    probe = subprocess.run(
+        ["unshare", "-rm", "sh", "-c", "mount -t tmpfs -o size=64k tmpfs /mnt"],
+        capture_output=True,
+    )  # fmt: skip
+    return probe.returncode == 0
+
+
+def test_a_full_filesystem_keeps_the_last_good_checkpoint(killed, tmp_path):
+    """On a real full disk: a tmpfs of 1.5 checkpoints' size, mounted in a private mount
+    namespace (``unshare -rm``, no root needed, nothing mounted outside the test's process),
+    holding the killed run's checkpoint. Resumed there, the run's next checkpoint fails with
+    ENOSPC: a one-line error, exit 2; the checkpoint is byte for byte the one before and
+    nothing else is left on the filesystem."""
+    if not _namespaces_work():
+        pytest.skip("no unprivileged user and mount namespaces here (unshare -rm)")
+    src = killed["ck"]
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    size = (3 * src.stat().st_size // 2) // 4096 * 4096
+    script = f"""
+mount -t tmpfs -o size={size} tmpfs {mnt} || exit 99
+cp {src} {mnt}/out.nc.checkpoint.npz
+{sys.executable} -m lavahazard.cli run {killed["scene"]} -o {mnt}/out.nc --resume -q \
+    --checkpoint-every 0 2> {tmp_path}/stderr.txt
+echo "rc=$?"
+cmp -s {src} {mnt}/out.nc.checkpoint.npz && echo "checkpoint unchanged"
+ls -A {mnt}
+"""
+    res = subprocess.run(
+        ["unshare", "-rm", "bash", "-c", script], capture_output=True, text=True, cwd=ROOT,
+        timeout=300,
+    )  # fmt: skip
+    out = res.stdout.split()
+    stderr = (tmp_path / "stderr.txt").read_text()
+    assert f"rc={EXIT_USER_ERROR}" in out, (res.stdout, res.stderr, stderr)
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
+    assert "cannot write the run checkpoint" in lines[0] and "[Errno 28]" in lines[0], lines
+    assert "is kept: --resume continues from it" in lines[0]
+    assert "checkpoint unchanged" in res.stdout
+    assert out[-1] == "out.nc.checkpoint.npz" and out[-2] == "unchanged", res.stdout
 
 
 def test_an_output_that_cannot_be_written_keeps_the_checkpoint(killed, tmp_path):
