@@ -60,8 +60,9 @@ _FORMAT = "lavahazard-run-checkpoint-1"
 
 #: Wall time (s) between two checkpoints of ``lavahazard run`` when the command does not say:
 #: ten minutes, so a crash costs at most that much of an hours-long eruption, while a
-#: checkpoint (a few MB for a million-node raster, written in well under a second) costs
-#: a negligible share of it.
+#: checkpoint costs a small share of it: every raster the run keeps, uncompressed, 112 MB
+#: written in 0.8 s for a million-node raster with cooling, solidification and two snapshots
+#: (0.13 % of ten minutes).
 CHECKPOINT_EVERY_S = 600.0
 
 #: Attributes rebuilt from the scenario on resume, per object: unchanged during a run (or, for
