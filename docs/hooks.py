@@ -276,6 +276,11 @@ API: tuple[tuple[str, tuple[ApiEntry, ...]], ...] = (
         (
             ApiEntry("lavahazard.io.write_netcdf"),
             ApiEntry("lavahazard.io.open_result"),
+            ApiEntry(
+                "lavahazard.budget.raster_volume_error",
+                "The maps' volume budget and its tolerance are derived in the "
+                "[validation page](validation.md).",
+            ),
         ),
     ),
     (
