@@ -278,6 +278,11 @@ API: tuple[tuple[str, tuple[ApiEntry, ...]], ...] = (
             ApiEntry("lavahazard.io.open_result"),
             ApiEntry("lavahazard.export.export_raster"),
             ApiEntry("lavahazard.export.select_map"),
+            ApiEntry(
+                "lavahazard.budget.raster_volume_error",
+                "The maps' volume budget and its tolerance are derived in the "
+                "[validation page](validation.md).",
+            ),
         ),
     ),
     (

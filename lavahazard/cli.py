@@ -28,6 +28,9 @@ __all__ = ["main"]
 EXIT_USER_ERROR = 2
 #: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
 EXIT_INTERRUPTED = 130
+#: Minutes of wall time between two checkpoints of ``lavahazard run`` by default
+#: (:data:`lavahazard.run_checkpoint.CHECKPOINT_EVERY_S`; not imported, to keep ``--help`` light).
+CHECKPOINT_EVERY_MIN = 10.0
 #: Folder of ``lavahazard run`` outputs when ``-o`` is not given.
 DEFAULT_OUTPUT_DIR = Path("lavahazard_output")
 
@@ -217,14 +220,37 @@ def main():
     metavar="K",
     help="Run member K (from 0) of the scenario's [ensemble] alone, as the ensemble runs it.",
 )
+@click.option(
+    "--resume", is_flag=True, help="Continue from the checkpoint of a stopped run, if there is one."
+)
+@click.option(
+    "--checkpoint",
+    "checkpoint_path",
+    type=click.Path(path_type=Path),
+    metavar="FILE.npz",
+    help="Checkpoint file [default: OUT.nc.checkpoint.npz next to the output].",
+)
+@click.option(
+    "--checkpoint-every",
+    type=click.FloatRange(min=0.0),
+    default=CHECKPOINT_EVERY_MIN,
+    show_default=True,
+    metavar="MINUTES",
+    help="Wall time between checkpoints (0: at every record).",
+)
 @_progress_option
 @_verbosity
 @_user_errors
-def run(scenario_file, output, overrides, render_path, member, force_progress, quiet, verbose):
+def run(scenario_file, output, overrides, render_path, member, force_progress, quiet, verbose,
+        resume, checkpoint_path, checkpoint_every):  # fmt: skip
     """Simulate a scenario and write the hazard maps to NetCDF.
 
     Without SCENARIO.toml, runs the built-in synthetic stratovolcano. The scenario and the
-    output paths are checked before the simulation starts.
+    output paths are checked before the simulation starts. The whole run state is
+    checkpointed every --checkpoint-every minutes of wall time; after a crash, the same
+    command with --resume continues from the checkpoint to the results an uninterrupted
+    run gives. The checkpoint (and any temporary file a killed write of it left) is removed
+    once the output is written.
     """
     from . import io
 
@@ -247,17 +273,30 @@ def run(scenario_file, output, overrides, render_path, member, force_progress, q
             raise click.BadParameter(
                 "the picture cannot overwrite the NetCDF output", param_hint="--render"
             )
+    from .run_checkpoint import default_checkpoint_path, remove_stale_temporaries
+
+    ckpt = io.check_output_path(checkpoint_path or default_checkpoint_path(out))
+    if ckpt in (out, picture):
+        raise click.BadParameter(
+            "the checkpoint cannot overwrite an output", param_hint="--checkpoint"
+        )
 
     from .simulation import simulate
 
+    start = f"resuming from {ckpt}" if resume and ckpt.exists() else f"checkpoint {ckpt}"
     say.info(
         f"lavahazard {__version__}: {scenario.run.name!r} from {scenario.source}, "
-        f"{scenario.run.duration:g} s of simulated time -> {out}"
+        f"{scenario.run.duration:g} s of simulated time -> {out} ({start})"
     )
     written = []
     try:
-        ds = simulate(scenario, progress=say.progress(force_progress))
+        ds = simulate(
+            scenario, progress=say.progress(force_progress), checkpoint=ckpt,
+            checkpoint_every=60.0 * checkpoint_every, resume=resume,
+        )  # fmt: skip
         io.write_netcdf(ds, out)
+        ckpt.unlink(missing_ok=True)
+        remove_stale_temporaries(ckpt)
         written.append(out)
         if picture is not None:
             from .render import hazard_map
@@ -269,7 +308,8 @@ def run(scenario_file, output, overrides, render_path, member, force_progress, q
             raise
         if written:
             raise _Interrupted(f"{out} was written; the picture {picture} was not") from None
-        raise _Interrupted(f"no output written ({out} left as it was)") from None
+        kept = f"; {ckpt} is kept: add --resume to continue" if ckpt.exists() else ""
+        raise _Interrupted(f"no output written ({out} left as it was){kept}") from None
     say.info(_run_summary(ds, written))
     a = ds.attrs
     say.detail(
@@ -304,6 +344,18 @@ def _run_summary(ds, written) -> str:
         f"  volume: emitted {emitted:.6g} m3 = active {active:.6g} m3 + outflow "
         f"{outflow:.6g} m3{frozen} (relative error {error:.2g})",
     ]
+    if "final_raster_volume_error" in a:
+        ratio = float(a["max_raster_volume_error_ratio"])
+        verdict = (
+            "within its tolerance"
+            if ratio <= 1.0
+            else f"beyond its tolerance ({ratio:.3g} times): lava off the raster's edge or on "
+            "nodata nodes, see raster_volume_error"
+        )
+        lines.append(
+            f"  maps: lava + deposit on the raster + outflow = emitted x (1 "
+            f"{float(a['final_raster_volume_error']):+.2g}) at the end, {verdict}"
+        )
     return "\n".join(lines)
 
 

@@ -14,19 +14,31 @@ import signal
 import threading
 import time as _time
 import warnings
+from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
+from .budget import VolumeBudget, raster_volume_error, solver_quadrature
+from .budget import tolerance as budget_tolerance
 from .effects import Effects
-from .errors import LavaHazardWarning, ScenarioError
+from .errors import LavaHazardWarning, OutputError, ScenarioError, SolverError
+from .fields import variable_attrs
 from .maps import build_dataset
 from .progress import progress_meter
 from .recording import GridRecorder
+from .run_checkpoint import (
+    CHECKPOINT_EVERY_S,
+    LoopPosition,
+    read_run_checkpoint,
+    restore_state,
+    write_run_checkpoint,
+)
 from .solver import LavaProperties, Numerics, SPHSolver, default_min_separation
 from .terrain import load_terrain, terrain_arrays
 from .vents import Vent, lattice_in_box, lattice_in_cylinder
 
-__all__ = ["simulate", "build_solver", "post_eruption_terrain"]
+__all__ = ["simulate", "build_solver", "check_finite_maps", "post_eruption_terrain"]
 
 #: Steps the solver takes in one call between records, at most: the progress bar and a
 #: Ctrl-C are served between calls (a few tenths of a second of compiled steps).
@@ -198,7 +210,10 @@ def _interrupt_between_steps():
         signal.signal(signal.SIGINT, previous)
 
 
-def simulate(scenario, *, progress: bool = False, grid=None):
+def simulate(
+    scenario, *, progress: bool = False, grid=None, checkpoint=None,
+    checkpoint_every: float = CHECKPOINT_EVERY_S, resume: bool = False,
+):  # fmt: skip
     """Run one eruption and return its results on the terrain raster.
 
     Parameters
@@ -211,6 +226,14 @@ def simulate(scenario, *, progress: bool = False, grid=None):
         :func:`lavahazard.progress.progress_meter`).
     grid : landlab.RasterModelGrid, optional
         Terrain to use instead of the scenario's.
+    checkpoint : str or os.PathLike, optional
+        Write the whole run state there every ``checkpoint_every`` seconds of wall time, at
+        a record boundary (:mod:`lavahazard.run_checkpoint`); the file is left in place.
+    checkpoint_every : float
+        Wall time (s) between checkpoints; 0 writes one at every record boundary.
+    resume : bool
+        Continue from ``checkpoint`` when it exists (the same scenario's); the results are
+        those of the uninterrupted run, bit for bit, except the wall-time attributes.
 
     Returns
     -------
@@ -220,7 +243,12 @@ def simulate(scenario, *, progress: bool = False, grid=None):
         (when ``[run] output_times`` is set), ``vent_x``/``vent_y``; attributes
         ``wall_time_s``, ``n_steps``, ``particle_steps``, ``emitted_volume_m3``,
         ``active_volume_m3``, ``outflow_volume_m3``, ``volume_error`` and the step
-        statistics.
+        statistics. The maps' own volume budget (:mod:`lavahazard.budget`):
+        ``raster_volume_error`` and ``raster_volume_tolerance`` per snapshot, with
+        ``emitted_volume``, ``outflow_volume``, ``solidified_volume`` (and
+        ``deposit_thickness_snapshots`` with solidification), and the attributes
+        ``final_raster_volume_error``, ``final_raster_volume_tolerance`` and
+        ``max_raster_volume_error_ratio``.
 
     Examples
     --------
@@ -234,6 +262,10 @@ def simulate(scenario, *, progress: bool = False, grid=None):
     """
     t_start = _time.perf_counter()
     solver, grid, crs = build_solver(scenario, grid)
+    if checkpoint_every < 0.0 or not math.isfinite(checkpoint_every):
+        raise ScenarioError(
+            f"checkpoint_every = {checkpoint_every} s: give a finite number of seconds >= 0"
+        )
     duration = float(scenario.run.duration)
     outs = scenario.output
     recorder = GridRecorder(
@@ -241,6 +273,9 @@ def simulate(scenario, *, progress: bool = False, grid=None):
         outs.thickness_threshold,
         scenario.run.output_times,
         temperature=solver.effects.cooling,
+    )
+    budget = VolumeBudget(
+        scenario.run.output_times, solver.terrain.elevation.shape, solver.deposit is not None
     )
     stops = sorted(set([*scenario.run.output_times, duration]))
     interval = float(outs.record_interval)
@@ -252,9 +287,26 @@ def simulate(scenario, *, progress: bool = False, grid=None):
         desc=scenario.run.name,
         bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}{postfix}]",
     )
+    position = None
+    if resume and checkpoint is not None and Path(checkpoint).expanduser().exists():
+        records, arrays, position, _ = read_run_checkpoint(checkpoint, scenario)
+        restore_state(solver, recorder, records, arrays, budget)
+        t_start -= position.wall_time_s
+        if bar is not None:
+            bar.update(solver.t)
+    on_boundary = None
+    if checkpoint is not None:
+        on_boundary = _Checkpointer(
+            checkpoint, checkpoint_every, scenario, solver, (recorder, budget), t_start
+        )
+        if position is not None:
+            on_boundary.written_t = solver.t
     try:
         with _interrupt_between_steps() as check_interrupt:
-            stop_reason = _run_loop(solver, recorder, stops, interval, bar, check_interrupt, travel)
+            stop_reason = _run_loop(
+                solver, (recorder, budget), stops, interval, bar, check_interrupt, travel,
+                position, on_boundary,
+            )  # fmt: skip
     except SystemError as exc:
         # Ctrl-C while a Numba kernel runs surfaces as a SystemError caused by the KeyboardInterrupt
         if isinstance(exc.__cause__ or exc.__context__, KeyboardInterrupt):
@@ -263,22 +315,68 @@ def simulate(scenario, *, progress: bool = False, grid=None):
     finally:
         if bar is not None:
             bar.close()
-    return _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_start)
+    return _result(scenario, solver, recorder, budget, grid, crs, interval, stop_reason, t_start)
 
 
-def _run_loop(solver, recorder, stops, interval, bar, check_interrupt, travel=0.0):
+class _Checkpointer:
+    """Writes the run checkpoint at a record boundary once ``every`` seconds of wall time passed."""
+
+    def __init__(self, path, every, scenario, solver, recorders, t_start):
+        self.path, self.every, self.t_start = path, float(every), t_start
+        self.scenario, self.solver, self.recorders = scenario, solver, recorders
+        self.last = _time.perf_counter()
+        self.written_t = None
+
+    def __call__(self, stop_index, last_record):
+        now = _time.perf_counter()
+        if now - self.last < self.every:
+            return
+        position = LoopPosition(stop_index, last_record, now - self.t_start)
+        recorder, budget = self.recorders
+        try:
+            write_run_checkpoint(self.path, self.scenario, self.solver, recorder, position, budget)
+        except OutputError as exc:
+            kept = (
+                f"the checkpoint of t = {self.written_t:.6g} s is kept: --resume continues from it"
+                if self.written_t is not None
+                else "no checkpoint of this run was written"
+            )
+            raise OutputError(
+                f"{exc}; the run stopped at t = {self.solver.t:.6g} s, {kept}"
+            ) from exc
+        self.written_t = self.solver.t
+        self.last = _time.perf_counter()
+
+
+def _run_loop(solver, recorders, stops, interval, bar, check_interrupt, travel=0.0,
+              position=None, on_boundary=None):  # fmt: skip
     """Step the solver through the output times, recording as it goes.
 
     With ``interval > 0`` the maps are recorded every ``interval`` seconds; else whenever a
     particle may have moved ``travel`` metres since the last record (every step if 0). Always
-    at each output time. Return the early-stop reason.
+    at each output time. ``recorders`` is the :class:`~lavahazard.recording.GridRecorder` and the
+    :class:`~lavahazard.budget.VolumeBudget` (or None). ``position`` (a
+    :class:`~lavahazard.run_checkpoint.LoopPosition`) continues a restored run;
+    ``on_boundary(stop_index, last_record)`` is called at each record boundary the run goes
+    on from (where a checkpoint is taken). Return the early-stop reason.
     """
+    recorder, budget = recorders
+
+    def record(t):
+        recorder.record(t, solver)
+        if budget is not None:
+            budget.record(t, solver)
+
     stop_reason = None
-    recorder.record(0.0, solver)
-    solver.travelled = 0.0
-    last_record = 0.0
+    if position is None:
+        record(0.0)
+        solver.travelled = 0.0  # a resumed run keeps the restored counter
+        first, last_record = 0, 0.0
+    else:
+        first, last_record = position.stop_index, position.last_record
     by_travel = interval == 0.0 and travel > 0.0
-    for stop in stops:
+    for i_stop in range(first, len(stops)):
+        stop = stops[i_stop]
         tol_stop = 1e-9 * max(stop, 1.0)
         while solver.t < stop - tol_stop:
             # to the output time, or to the next record: the solver's steps in one call
@@ -300,7 +398,7 @@ def _run_loop(solver, recorder, stops, interval, bar, check_interrupt, travel=0.
                 or (by_travel and solver.travelled >= travel)
                 or (interval > 0.0 and solver.t >= last_record + interval - 1e-12 * stop)
             ):
-                recorder.record(solver.t, solver)
+                record(solver.t)
                 solver.travelled = 0.0
                 last_record = solver.t
             if bar is not None:
@@ -311,15 +409,19 @@ def _run_loop(solver, recorder, stops, interval, bar, check_interrupt, travel=0.
             stop_reason = solver.stop_reason()
             if stop_reason is not None:
                 break
+            if on_boundary is not None:
+                on_boundary(i_stop, last_record)
         if stop_reason is not None:
-            recorder.record(solver.t, solver)
+            record(solver.t)
             # nothing moves any more: later snapshots are the state now
             recorder.snapshots[recorder.snapshot_times > solver.t] = recorder.thickness
+            if budget is not None:
+                budget.fill_after(solver.t, solver)
             break
     return stop_reason
 
 
-def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_start):
+def _result(scenario, solver, recorder, budget, grid, crs, interval, stop_reason, t_start):
     """The CF dataset of a finished run."""
     c = solver.counters
     ta = solver.terrain
@@ -345,7 +447,11 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
     time = None
     if len(recorder.snapshot_times):
         data_vars["lava_thickness_snapshots"] = recorder.snapshots
+        data_vars.update(budget.variables())
+        if "deposit_thickness_snapshots" in data_vars:
+            data_vars["deposit_thickness_snapshots"][:, ta.closed] = 0.0
         time = recorder.snapshot_times
+    check_finite_maps(data_vars, x, y, solver.t)
     attrs = {
         "title": f"lavahazard simulation: {scenario.run.name}",
         "history": "lavahazard.simulate",
@@ -399,9 +505,58 @@ def _result(scenario, solver, recorder, grid, crs, interval, stop_reason, t_star
             implicit_dt_over_explicit_limit_max=float(np.max(ratios)),
             implicit_dt_over_explicit_limit_min=extra.get("dt_over_explicit_min", 0.0),
         )
-    return build_dataset(
+    ds = build_dataset(
         x=x, y=y, data_vars=data_vars, time=time, crs=crs, attrs=attrs, scenario_text=scenario.text
     )
+    return _with_raster_budget(ds, solver)
+
+
+def _with_raster_budget(ds, solver):
+    """Add the maps' own volume budget (:mod:`lavahazard.budget`), computed from ``ds`` alone.
+
+    ``raster_volume_error(time)`` with the snapshots; the attributes
+    ``final_raster_volume_error``, ``final_raster_volume_tolerance`` and
+    ``max_raster_volume_error_ratio`` (the largest ``|error| / tolerance`` over the snapshots
+    and the end: above 1, the maps hold less, or more, lava than was erupted).
+    """
+    per, final = raster_volume_error(ds)
+    tol_final = float(budget_tolerance(*solver_quadrature(solver), solver.emitted_volume))
+    ratios = [abs(final) / tol_final]
+    if "time" in ds.dims:
+        ds["raster_volume_error"] = xr.DataArray(
+            per, dims=("time",), attrs=variable_attrs("raster_volume_error")
+        )
+        ratios.extend(np.abs(per) / ds["raster_volume_tolerance"].values)
+    ds.attrs["final_raster_volume_error"] = final
+    ds.attrs["final_raster_volume_tolerance"] = tol_final
+    ds.attrs["max_raster_volume_error_ratio"] = float(max(ratios))
+    return ds
+
+
+#: The maps that hold a number at every node (NaN in the others means "no lava" or "no data").
+FINITE_MAPS = (
+    "lava_thickness", "max_lava_thickness", "deposit_thickness", "lava_thickness_snapshots",
+)  # fmt: skip
+
+
+def check_finite_maps(data_vars, x, y, t):
+    """Raise :class:`~lavahazard.errors.SolverError` if a thickness map holds a non-finite value.
+
+    The solver stops itself on a non-finite velocity; this is the last guard before maps are
+    handed on as results, naming the map, the first bad node's position and the time.
+    """
+    for name in FINITE_MAPS:
+        if name not in data_vars:
+            continue
+        a = np.asarray(data_vars[name])
+        bad = np.argwhere(~np.isfinite(a))
+        if bad.size:
+            r, c = bad[0][-2:]
+            raise SolverError(
+                f"the map {name} is not finite at node ({x[c]:.2f}, {y[r]:.2f}) m "
+                f"({len(bad)} values) at t = {t:.6g} s: the solver's state went non-finite; "
+                "no maps are written"
+            )
 
 
 def post_eruption_terrain(ds):
