@@ -102,12 +102,16 @@ def test_the_variance_table_matches_its_direct_sum():
 
 
 def _check_within(ds, tmp_path):
-    """The budget recomputed from the written file equals the result's, within tolerance."""
+    """The budget recomputed from the written file equals the result's, within tolerance.
+
+    The file stores the maps as float32 (relative rounding 6e-8 per cell), so the recomputed
+    budget agrees to 1e-6 of the erupted volume, not to the bit.
+    """
     path = write_netcdf(ds, tmp_path / "case.nc")
     back = open_result(path)
     per, final = raster_volume_error(back)
-    np.testing.assert_array_equal(per, ds["raster_volume_error"].values)
-    assert final == ds.attrs["final_raster_volume_error"]
+    np.testing.assert_allclose(per, ds["raster_volume_error"].values, rtol=0.0, atol=1e-6)
+    assert final == pytest.approx(ds.attrs["final_raster_volume_error"], abs=1e-6)
     tol = back["raster_volume_tolerance"].values
     assert np.all(np.abs(per) <= tol), (per, tol)
     assert abs(final) <= ds.attrs["final_raster_volume_tolerance"]
