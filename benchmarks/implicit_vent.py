@@ -1,0 +1,88 @@
+"""The lava at the vent: the implicit integrator against explicit Euler on the constant-flux case.
+
+Usage::
+
+    python benchmarks/implicit_vent.py [--json out.json]
+
+``scenarios/huppert_constant_flux.toml`` (10 m3/s from a 5 m vent on flat ground) at 2, 4 and
+8 m particles, 600 s at 2 m and 1800 s otherwise, with both integrators: the volume on the
+raster within 10 m of the vent, the mean and largest thickness there, the 0.01 m threshold front
+and the steps. Explicit Euler is the reference (steps at its diffusive limit).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lavahazard import Scenario, simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = [(2.0, 600.0), (4.0, 1800.0), (8.0, 1800.0)]
+VENT = (250.0, 250.0)
+NEAR = 10.0  # m
+
+
+def measure(spacing, duration, integrator):
+    sc = Scenario.from_toml(ROOT / "scenarios" / "huppert_constant_flux.toml").with_overrides(
+        [
+            f"run.duration={duration}",
+            "run.output_times=[]",
+            f"numerics.particle_spacing={spacing}",
+            f"numerics.integrator={integrator}",
+        ]
+    )
+    t0 = time.perf_counter()
+    ds = simulate(sc, progress=False)
+    wall = time.perf_counter() - t0
+    h = ds.lava_thickness.values
+    x, y = np.meshgrid(ds.x.values, ds.y.values)
+    r = np.hypot(x - VENT[0], y - VENT[1])
+    cell = float(ds.x[1] - ds.x[0]) ** 2
+    near = r <= NEAR
+    return {
+        "spacing_m": spacing, "duration_s": duration, "integrator": integrator,
+        "vent_volume_m3": float(h[near].sum() * cell), "vent_mean_thickness_m": float(h[near].mean()),
+        "max_thickness_m": float(h.max()), "front_001_m": float(r[h > 0.01].max()),
+        "steps": int(ds.attrs["n_steps"]), "wall_s": wall,
+    }  # fmt: skip
+
+
+def run():
+    rows = [measure(s, d, i) for s, d in CASES for i in ("euler", "implicit")]
+    return {"machine": platform.platform(), "rows": rows}
+
+
+def markdown(res):
+    lines = [
+        "| particles | time | integrator | within 10 m of the vent (m3) | mean there (m) | max (m) "
+        "| front, 0.01 m (m) | steps |",
+        "|---:|---:|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in res["rows"]:
+        lines.append(
+            f"| {r['spacing_m']:g} m | {r['duration_s']:g} s | {r['integrator']} "
+            f"| {r['vent_volume_m3']:.0f} | {r['vent_mean_thickness_m']:.2f} "
+            f"| {r['max_thickness_m']:.2f} | {r['front_001_m']:.1f} | {r['steps']} |"
+        )
+    return "\n".join(lines)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path)
+    args = ap.parse_args()
+    res = run()
+    res["markdown"] = markdown(res)
+    print(res["markdown"])
+    if args.json:
+        args.json.write_text(json.dumps(res, indent=2))
+
+
+if __name__ == "__main__":
+    main()
