@@ -475,12 +475,16 @@ class SPHSolver:
         ``emit_per_step`` particles per vent when implicit.
         """
         nm = self.numerics
-        if nm.integrator == "implicit" and nm.implicit_solve == "grid" and self.n:
-            # the grid solve feeds the vents' supply in and new particles follow it; only the
-            # first step, with no lava yet to solve for, emits as the particle solve does
+        grid = nm.integrator == "implicit" and nm.implicit_solve == "grid"
+        if grid and self.n:
+            # the grid solve feeds the vents' supply in and new particles follow it
             return math.inf
         q = max((v.rate(self.t) for v in self.emitter.vents), default=0.0)
-        k = nm.emit_per_step if nm.integrator == "implicit" else 1
+        # The grid solve's first step, with no lava yet to solve for, emits one particle per
+        # vent as the explicit integrators do: the particles of a step with no solve stay where
+        # they are born, and emit_per_step of them piled 7.4 m of lava on a 5 m vent (the cliff
+        # hard case, tests/stability) where its steady current is 4.7 m thick.
+        k = nm.emit_per_step if nm.integrator == "implicit" and not grid else 1
         return k * self.emitter.particle_volume / q if q > 0.0 else math.inf
 
     def _track_reynolds(self, ux, uy, mob):

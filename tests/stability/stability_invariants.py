@@ -14,11 +14,14 @@ after every step of every solver built meanwhile:
 * **speed**: the largest particle speed stays below the physical bound the test derives
   from its scene (see :func:`physical_speed_bound`);
 * **thickness**: where the test derives a largest physical thickness, no particle is thicker;
-* **time step**: ``0 < dt <= dt_cap``; ``dt <= C_diff min_i l_i^2 / D_i`` over the particles of
-  the step, ``D_i = M_i h_i`` with the documented mobility (``docs/physics.md``,
-  ``M = rho g h^2 / (3 mu) cos^4(theta)``), recomputed here from the state before the step;
-  and, for explicit Euler, ``dt max_i |u_i| <= C_adv max_i l_i`` (a necessary form of the
-  advective limit ``dt <= C_adv l_i / |u_i|``);
+* **time step**: ``0 < dt <= dt_cap``; for the explicit integrators (Euler, Heun),
+  ``dt <= C_diff min_i l_i^2 / D_i`` over the particles of the step, ``D_i = M_i h_i`` with the
+  documented mobility (``docs/physics.md``, ``M = rho g h^2 / (3 mu) cos^4(theta)``),
+  recomputed here from the state before the step; and, for explicit Euler,
+  ``dt max_i |u_i| <= C_adv max_i l_i`` (a necessary form of the advective limit
+  ``dt <= C_adv l_i / |u_i|``). These are the explicit steps' stability limits; the implicit
+  integrator's steps go past them by design (its accuracy controller picks them), so for it
+  the physical bounds below are what the step must keep;
 * **termination**: at most ``max_steps`` steps, so that a time step that collapses without
   an error fails the test instead of hanging it (each test also has a pytest timeout).
 
@@ -170,9 +173,14 @@ def terrain_grid(scenario):
     return grid
 
 
+#: Every time integrator of ``[numerics] integrator``; each hard case runs with each of them.
+INTEGRATORS = ("euler", "heun", "implicit")
+
+
 def scene(
     *,
     duration,
+    integrator,
     terrain,
     lava=None,
     vents=(),
@@ -181,12 +189,12 @@ def scene(
     physics=None,
     output=None,
 ):
-    """A validated scenario from its sections (SI units); snapshots off."""
+    """A validated scenario from its sections (SI units), run by ``integrator``; snapshots off."""
     data = {
         "run": {"duration": float(duration), "output_times": []},
         "terrain": dict(terrain),
         "lava": dict(lava or {}),
-        "numerics": dict(numerics or {}),
+        "numerics": {**dict(numerics or {}), "integrator": integrator},
         "output": dict(output or {}),
     }
     if vents:
@@ -403,6 +411,8 @@ class StepWatch:
         if fx is not None and fx.bingham:
             return  # the mobility is not the Newtonian one checked here
         nm, lava = s.numerics, s.lava
+        if nm.integrator == "implicit":
+            return  # its steps are not bounded by the explicit limits (module docstring)
         h, ell = before["thickness"], before["smoothing"]
         mu = lava.viscosity
         if "temperature" in before:  # each particle's viscosity at the step's start

@@ -19,7 +19,7 @@ RATE = 5.0  # m3 s-1
 VENT = {"x": 60.0, "y": 50.0, "radius": 5.0, "effusion_rate": RATE}
 
 
-def _cliff(spacing, shape, particle_spacing, duration):
+def _cliff(spacing, shape, particle_spacing, duration, integrator):
     terrain = {
         "kind": "step",
         "shape": shape,
@@ -30,6 +30,7 @@ def _cliff(spacing, shape, particle_spacing, duration):
     }
     return scene(
         duration=duration,
+        integrator=integrator,
         terrain=terrain,
         lava={"viscosity": VISCOSITY},
         vents=[VENT],
@@ -45,7 +46,7 @@ def _cliff(spacing, shape, particle_spacing, duration):
         pytest.param(2.5, [41, 81], 1.25, 1800.0, id="full", marks=pytest.mark.slow),
     ],
 )
-def test_lava_pours_over_a_cliff(spacing, shape, particle_spacing, duration, report):
+def test_lava_pours_over_a_cliff(spacing, shape, particle_spacing, duration, integrator, report):
     """A 5 m3/s vent on a 5 degree plane 40 m above a 20 m cliff (``step`` terrain: the whole drop
     lies between two adjacent node columns, within one cell, so the raster holds a 76 degree facet
     in CI and 83 degrees at full size).
@@ -65,7 +66,7 @@ def test_lava_pours_over_a_cliff(spacing, shape, particle_spacing, duration, rep
     Case check: the lava crosses the cliff (a quarter of its volume is below it, its front 20 m
     beyond) and the budget holds at every step.
     """
-    sc = _cliff(spacing, shape, particle_spacing, duration)
+    sc = _cliff(spacing, shape, particle_spacing, duration, integrator)
     grid = terrain_grid(sc)
     low, high = raster_relief(grid)
     reach = math.hypot(*(n * spacing for n in shape))

@@ -38,7 +38,7 @@ def _pit_bounds(grid, depth, rate, viscosity, vent_radius, extent):
         pytest.param(1.5, 800.0, id="full", marks=pytest.mark.slow),
     ],
 )
-def test_pit_fills_and_overflows(particle_spacing, duration, report):
+def test_pit_fills_and_overflows(particle_spacing, duration, integrator, report):
     """A 5 m3/s vent on the floor of a 2 m deep, 15 m radius paraboloid pit (capacity
     ``pi R^2 d / 2 = 707 m3``) erupts 2000 m3 in 400 s (CI): the pit fills and lava spills over
     the rim onto the plain.
@@ -53,6 +53,7 @@ def test_pit_fills_and_overflows(particle_spacing, duration, report):
     depth, radius, rate, mu = 2.0, 15.0, 5.0, 1.0e4
     sc = scene(
         duration=duration,
+        integrator=integrator,
         terrain={
             "kind": "bowl",
             "shape": [33, 33],
@@ -85,9 +86,10 @@ def test_pit_fills_and_overflows(particle_spacing, duration, report):
     assert beyond > 0.1 * s.emitted_volume
 
 
-def _lake(variable_smoothing, particle_spacing, duration, gradient_form="adjoint"):
+def _lake(variable_smoothing, particle_spacing, duration, gradient_form, integrator):
     return scene(
         duration=duration,
+        integrator=integrator,
         terrain={"kind": "bowl", "shape": [33, 33], "spacing": 2.5, "depth": 5.0, "radius": 30.0},
         lava={"viscosity": 1.0e5},
         vents=[
@@ -137,7 +139,9 @@ LAKE_AT_REST_XFAIL = pytest.mark.xfail(
         pytest.param(False, 1.5, 16000.0, "adjoint", id="fixed-l-full", marks=pytest.mark.slow),
     ],
 )
-def test_lake_at_rest(variable_smoothing, particle_spacing, duration, gradient_form, report):
+def test_lake_at_rest(
+    variable_smoothing, particle_spacing, duration, gradient_form, integrator, report
+):
     """A 5 m deep, 30 m radius paraboloid pit (capacity 7070 m3) takes 3000 m3 in 200 s from a vent
     on its floor, then the vent stops; the lake must come to rest.
 
@@ -165,7 +169,7 @@ def test_lake_at_rest(variable_smoothing, particle_spacing, duration, gradient_f
     push at 0.45 one was not (4.2e-3 U), hence the margin.
     The seed's spiky gradient with the variable smoothing length never comes to rest: the xfail.
     """
-    sc = _lake(variable_smoothing, particle_spacing, duration, gradient_form)
+    sc = _lake(variable_smoothing, particle_spacing, duration, gradient_form, integrator)
     h_max, bound = _pit_bounds(terrain_grid(sc), 5.0, 15.0, 1.0e5, 4.0, math.hypot(80.0, 80.0))
     # at rest the diffusive limit holds the step near 0.25 s (1.5 m, fixed l): 16 000 s is
     # about 66 000 steps

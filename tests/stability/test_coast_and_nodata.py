@@ -22,9 +22,10 @@ VENT = (100.0, 150.0)  # m
 HOLES = ((100.0, 120.0), (90.0, 100.0), (115.0, 135.0), (60.0, 140.0))  # m, nodata on land
 
 
-def _coast_scene(dem, particle_spacing, duration):
+def _coast_scene(dem, particle_spacing, duration, integrator):
     return scene(
         duration=duration,
+        integrator=integrator,
         terrain={"kind": "file", "path": str(dem)},
         lava={"viscosity": MU},
         vents=[{"x": VENT[0], "y": VENT[1], "radius": RADIUS, "effusion_rate": RATE}],
@@ -62,7 +63,7 @@ def _coast_dem(path):
         pytest.param(2.0, 1200.0, id="full", marks=pytest.mark.slow),
     ],
 )
-def test_lava_runs_into_a_nodata_sea(tmp_path, particle_spacing, duration, report):
+def test_lava_runs_into_a_nodata_sea(tmp_path, particle_spacing, duration, integrator, report):
     """A 5 m3/s vent 107 m up the slope from the coast; the lava runs past the holes and into the
     sea, where it leaves the domain as outflow.
 
@@ -79,7 +80,7 @@ def test_lava_runs_into_a_nodata_sea(tmp_path, particle_spacing, duration, repor
     closed = (grid.status_at_node == grid.BC_NODE_IS_CLOSED).reshape(SHAPE)
     assert closed[0].all() and not closed[-1].any()  # the sea is in the south
     assert sum(closed[int(round(y / SPACING)), int(round(x / SPACING))] for x, y in HOLES) == 4
-    sc = _coast_scene(dem, particle_spacing, duration)
+    sc = _coast_scene(dem, particle_spacing, duration, integrator)
     h_max, bound = _bounds(grid)
     ds, watch = run_case(sc, speed_bound=bound, thickness_bound=h_max, why="(physical_speed_bound)")
     s = watch.solver
@@ -100,7 +101,7 @@ def test_lava_runs_into_a_nodata_sea(tmp_path, particle_spacing, duration, repor
 
 
 @pytest.mark.timeout(600)
-def test_nodata_holes_on_land_keep_the_lava(tmp_path, report):
+def test_nodata_holes_on_land_keep_the_lava(tmp_path, integrator, report):
     """Before the lava reaches the coast, nothing may leave: a nodata hole on land is missing
     data, not a sink. Same DEM and vent as the sea test, stopped at 350 s, when the front is
     still 20 m or more north of the coast (checked); the outflow must then be zero.
@@ -109,7 +110,7 @@ def test_nodata_holes_on_land_keep_the_lava(tmp_path, report):
     grid, _ = lh.terrain.read_esri_ascii(dem)
     h_max, bound = _bounds(grid)
     ds, watch = run_case(
-        _coast_scene(dem, 2.5, 350.0),
+        _coast_scene(dem, 2.5, 350.0, integrator),
         speed_bound=bound,
         thickness_bound=h_max,
         why="(physical_speed_bound)",

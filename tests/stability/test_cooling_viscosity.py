@@ -28,9 +28,10 @@ RADIUS = 5.0  # m
 MU = 1.0e4  # Pa s at the eruption temperature
 
 
-def _cooling_flow(particle_spacing, duration):
+def _cooling_flow(particle_spacing, duration, integrator):
     return scene(
         duration=duration,
+        integrator=integrator,
         terrain={
             "kind": "plane",
             "shape": [41, 81],
@@ -57,7 +58,7 @@ def _cooling_flow(particle_spacing, duration):
     "particle_spacing",
     [pytest.param(2.5, id="ci"), pytest.param(1.25, id="full", marks=pytest.mark.slow)],
 )
-def test_cooling_flow_stiffens_by_a_million_and_stops(particle_spacing, report):
+def test_cooling_flow_stiffens_by_a_million_and_stops(particle_spacing, integrator, report):
     """Bound: the vent's thickness (:func:`vent_thickness` at the eruption viscosity) times 1.5,
     and :func:`physical_speed_bound` of that column at the eruption viscosity (the most fluid
     the lava ever is). The watch checks every step against the diffusive limit with each
@@ -73,7 +74,7 @@ def test_cooling_flow_stiffens_by_a_million_and_stops(particle_spacing, report):
     eruption and 4.4e-5 m/s at the end, 2725 steps of which 3 after 5400 s; every step within
     its diffusive limit at the particles' own viscosities.
     """
-    sc = _cooling_flow(particle_spacing, 7200.0)
+    sc = _cooling_flow(particle_spacing, 7200.0, integrator)
     grid = terrain_grid(sc)
     low, high = raster_relief(grid)
     slope = steepest_slope(grid)

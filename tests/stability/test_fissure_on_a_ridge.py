@@ -39,7 +39,7 @@ def _ridge():
         pytest.param(1.25, 1800.0, id="full", marks=pytest.mark.slow),
     ],
 )
-def test_fissure_on_a_ridge_splits(particle_spacing, duration, report):
+def test_fissure_on_a_ridge_splits(particle_spacing, duration, integrator, report):
     """A 40 m fissure on the crest, from (100, 30) to (100, 70) m, 5 m3/s in all.
 
     Bound: the thickness over a point vent of the same total rate and the fissure's half-width
@@ -54,6 +54,7 @@ def test_fissure_on_a_ridge_splits(particle_spacing, duration, report):
     grid = _ridge()
     sc = scene(
         duration=duration,
+        integrator=integrator,
         terrain={"kind": "flat", "shape": list(SHAPE), "spacing": SPACING},  # replaced by the ridge
         lava={"viscosity": MU},
         vents=[

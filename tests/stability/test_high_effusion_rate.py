@@ -22,9 +22,10 @@ RADIUS = 5.0  # m
 MU = 1.0e4  # Pa s, the scenario default
 
 
-def _vent(particle_spacing, duration, effects, seed=1):
+def _vent(particle_spacing, duration, effects, seed, integrator):
     sc = scene(
         duration=duration,
+        integrator=integrator,
         terrain={
             "kind": "plane",
             "shape": [41, 41],
@@ -57,7 +58,9 @@ def _vent(particle_spacing, duration, effects, seed=1):
         pytest.param(("viscous", "inertia"), id="inertia"),
     ],
 )
-def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duration, seed, report):
+def test_high_effusion_rate_from_a_small_vent(
+    effects, particle_spacing, duration, seed, integrator, report
+):
     """1000 m3/s (a large fissure eruption's rate) through a 5 m radius vent on a 2 degree plane;
     particles of ``s^2 h_ref`` (``h_ref = (3 mu Q / rho g)^(1/4) = 5.9 m``) are emitted every few
     hundredths of a second into a disc that holds about five of them (CI, 4 m particles).
@@ -84,7 +87,7 @@ def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duratio
 
     Case check: the vent's volume is all there: emitted = Q t to within one particle.
     """
-    sc = _vent(particle_spacing, duration, effects, seed)
+    sc = _vent(particle_spacing, duration, effects, seed, integrator)
     grid = terrain_grid(sc)
     low, high = raster_relief(grid)
     slope = steepest_slope(grid)

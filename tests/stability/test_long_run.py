@@ -25,7 +25,7 @@ WARM_UP = 1500  # steps (300 s): loading the compiled kernels and filling the sl
     "n_steps",
     [pytest.param(10_000, id="ci"), pytest.param(100_000, id="full", marks=pytest.mark.slow)],
 )
-def test_long_run_without_drift(n_steps, report):
+def test_long_run_without_drift(n_steps, integrator, report):
     """A 0.2 m3/s vent on a small 20 degree slope (4 x 8 cells of 2.5 m) whose lava leaves by the
     downhill edge: after about 200 s the slope holds a steady 75 particles, each emitted, carried
     down and removed as outflow, so that the budget adds up thousands of emissions and removals
@@ -46,6 +46,7 @@ def test_long_run_without_drift(n_steps, report):
     """
     sc = scene(
         duration=n_steps * DT,
+        integrator=integrator,
         terrain={"kind": "plane", "shape": [5, 9], "spacing": 2.5, "slope_deg": 20.0},
         lava={"viscosity": MU},
         vents=[{"x": 3.0, "y": 5.0, "radius": RADIUS, "effusion_rate": RATE}],

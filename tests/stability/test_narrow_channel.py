@@ -29,7 +29,7 @@ VENT_X = 20.0  # m
         pytest.param(1.25, 1200.0, id="full", marks=pytest.mark.slow),
     ],
 )
-def test_lava_stays_in_a_one_cell_channel(particle_spacing, duration, report):
+def test_lava_stays_in_a_one_cell_channel(particle_spacing, duration, integrator, report):
     """A 1 m3/s vent in a 5 m deep channel one node row wide (``channel`` terrain, width =
     spacing = 5 m) cut in a 5 degree plane, running towards +x for 300 m.
 
@@ -54,6 +54,7 @@ def test_lava_stays_in_a_one_cell_channel(particle_spacing, duration, report):
     """
     sc = scene(
         duration=duration,
+        integrator=integrator,
         terrain={
             "kind": "channel",
             "shape": [21, 61],

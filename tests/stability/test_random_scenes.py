@@ -73,7 +73,7 @@ def terrains(draw):
 
 
 @st.composite
-def scenes(draw):
+def scenes(draw, integrator):
     """A scenario, its thickness bound and its speed bound (see :func:`_bounds`)."""
     terrain, pit = draw(terrains())
     spacing = terrain["spacing"]
@@ -94,6 +94,7 @@ def scenes(draw):
         assume(math.hypot(vent["x2"] - vent["x"], vent["y2"] - vent["y"]) > 1.0)
     sc = scene(
         duration=1.0e6,
+        integrator=integrator,
         terrain=terrain,
         lava={"viscosity": viscosity},
         vents=[vent],
@@ -130,10 +131,10 @@ def _check(sc, h_max, speed, n_steps):
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
-@given(scenes())
-def test_random_scenes_keep_the_invariants(case):
+@given(data=st.data())
+def test_random_scenes_keep_the_invariants(integrator, data):
     """12 scenes (fixed by ``derandomize``, so CI sees the same ones), 150 steps each."""
-    _check(*case, n_steps=150)
+    _check(*data.draw(scenes(integrator)), n_steps=150)
 
 
 @pytest.mark.slow
@@ -143,7 +144,7 @@ def test_random_scenes_keep_the_invariants(case):
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
-@given(scenes())
-def test_random_scenes_keep_the_invariants_long(case):
+@given(data=st.data())
+def test_random_scenes_keep_the_invariants_long(integrator, data):
     """80 fresh scenes, 600 steps each."""
-    _check(*case, n_steps=600)
+    _check(*data.draw(scenes(integrator)), n_steps=600)

@@ -23,9 +23,10 @@ MU = 1.0e4  # Pa s
 BOX = {"shape": "box", "x_min": 20.0, "x_max": 40.0, "y_min": 40.0, "y_max": 60.0, "thickness": H0}
 
 
-def _slope(theta_deg, spacing, shape, particle_spacing, duration):
+def _slope(theta_deg, spacing, shape, particle_spacing, duration, integrator):
     return scene(
         duration=duration,
+        integrator=integrator,
         terrain={
             "kind": "plane",
             "shape": shape,
@@ -50,7 +51,7 @@ SIZES = [
 @pytest.mark.parametrize("theta_deg", [45.0, 60.0])
 @pytest.mark.parametrize(("spacing", "shape", "particle_spacing", "duration"), SIZES)
 def test_steep_slope_is_stable_and_bounded(
-    theta_deg, spacing, shape, particle_spacing, duration, report
+    theta_deg, spacing, shape, particle_spacing, duration, integrator, report
 ):
     """A 2 m thick, 20 m square body of lava released on a 45 or 60 degree plane.
 
@@ -68,7 +69,7 @@ def test_steep_slope_is_stable_and_bounded(
     Case check: the lava goes downhill only (nothing uphill of the body's rear edge) and its
     front advances.
     """
-    sc = _slope(theta_deg, spacing, shape, particle_spacing, duration)
+    sc = _slope(theta_deg, spacing, shape, particle_spacing, duration, integrator)
     theta = math.radians(theta_deg)
     h_max = 1.25 * H0
     bound = lubrication_speed(h_max, math.sin(theta), MU)
@@ -82,7 +83,7 @@ def test_steep_slope_is_stable_and_bounded(
 
 
 @pytest.mark.parametrize("theta_deg", [45.0, 60.0])
-def test_steep_slope_uses_the_bed_normal_thickness(theta_deg, report):
+def test_steep_slope_uses_the_bed_normal_thickness(theta_deg, integrator, report):
     """Inside a uniform sheet (``grad h = 0``) the first step's speed is the horizontal component
     of the along-slope lubrication speed of the bed-normal thickness,
     ``rho g h^2 sin(theta) cos^3(theta) / (3 mu)``, within 5 %; the small-slope law would be 4 times
@@ -94,6 +95,7 @@ def test_steep_slope_uses_the_bed_normal_thickness(theta_deg, report):
     box = {**BOX, "x_min": 60.0, "x_max": 100.0, "y_min": 30.0, "y_max": 70.0}
     sc = scene(
         duration=1.0,
+        integrator=integrator,
         terrain={
             "kind": "plane",
             "shape": [21, 41],

@@ -18,9 +18,10 @@ H0, MU = 2.0, 1.0e4  # m, Pa s
 BOX = {"shape": "box", "x_min": 40.0, "x_max": 60.0, "y_min": 40.0, "y_max": 60.0, "thickness": H0}
 
 
-def _spreading(duration=600.0, **numerics):
+def _spreading(integrator, duration=600.0, **numerics):
     return scene(
         duration=duration,
+        integrator=integrator,
         terrain={"kind": "flat", "shape": [21, 21], "spacing": 5.0},
         lava={"viscosity": MU},
         initial=BOX,
@@ -29,7 +30,7 @@ def _spreading(duration=600.0, **numerics):
 
 
 @pytest.mark.timeout(600)
-def test_steps_respect_their_limits_and_are_counted(report):
+def test_steps_respect_their_limits_and_are_counted(integrator, report):
     """A 2 m thick body spreading on flat ground for 600 s: every step is no longer than its
     diffusive and advective limits (the watch, every step), the counters account for every step
     (diffusive + advective + capped = steps), and, as for any lava flow (``docs/physics.md``),
@@ -40,7 +41,9 @@ def test_steps_respect_their_limits_and_are_counted(report):
     Measured: 0.61 m/s, 2.03 m; 63 of 64 steps diffusion-limited, the last one capped.
     """
     ds, watch = run_case(
-        _spreading(), speed_bound=lubrication_speed(1.25 * H0, 1.0, MU), thickness_bound=1.25 * H0
+        _spreading(integrator),
+        speed_bound=lubrication_speed(1.25 * H0, 1.0, MU),
+        thickness_bound=1.25 * H0,
     )
     c = watch.solver.counters
     report(
@@ -63,11 +66,11 @@ def test_steps_respect_their_limits_and_are_counted(report):
         pytest.param({"particle_thickness": 0.01}, id="implied-floor"),
     ],
 )
-def test_step_collapse_stops_with_where_and_why(numerics):
+def test_step_collapse_stops_with_where_and_why(numerics, integrator):
     """A floor above what the scene needs: the run stops at its first step with a SolverError
     naming the time, the limit that collapsed, the particle's position (inside the body), its
     thickness and speed, and what to change."""
-    sc = _spreading(**numerics)
+    sc = _spreading(integrator, **numerics)
     with pytest.raises(lh.SolverError) as info:
         lh.simulate(sc)
     message = str(info.value)

@@ -25,7 +25,14 @@ SLOPE = 10.0  # degrees
 
 
 def _body(
-    viscosity, thickness, duration, *, particle_spacing=2.5, effects=("viscous",), slope=SLOPE
+    viscosity,
+    thickness,
+    duration,
+    integrator,
+    *,
+    particle_spacing=2.5,
+    effects=("viscous",),
+    slope=SLOPE,
 ):
     terrain = (
         {"kind": "plane", "shape": [21, 41], "spacing": 5.0, "slope_deg": slope, "aspect_deg": 90.0}
@@ -34,6 +41,7 @@ def _body(
     )
     return scene(
         duration=duration,
+        integrator=integrator,
         terrain=terrain,
         lava={"viscosity": viscosity},
         initial={
@@ -65,7 +73,7 @@ def _bounds(sc, viscosity, h_max):
         pytest.param(("viscous", "inertia"), id="inertia"),
     ],
 )
-def test_very_low_viscosity(effects, report):
+def test_very_low_viscosity(effects, integrator, report):
     """0.1 Pa s (a thousand times more fluid than a hot basalt), a 0.1 m thick body, 30 s.
 
     With inertia (what this scene calls for). Bound: the inviscid one, ``2 sqrt(g h_max) +
@@ -82,7 +90,7 @@ def test_very_low_viscosity(effects, report):
     ``inertia`` effect). Measured: 185 m/s, reduced Reynolds number up to 1.2e4.
     """
     h0, mu = 0.1, 0.1
-    sc = _body(mu, h0, 30.0, effects=effects)
+    sc = _body(mu, h0, 30.0, integrator, effects=effects)
     h_max = 1.25 * h0
     inertia = "inertia" in effects
     inviscid = _bounds(sc, mu, h_max)
@@ -112,7 +120,7 @@ def test_very_low_viscosity(effects, report):
 
 
 @pytest.mark.timeout(600)
-def test_very_high_viscosity(report):
+def test_very_high_viscosity(integrator, report):
     """1e8 Pa s (a dacite dome lava), a 5 m thick body, 1e6 s (11.6 days).
 
     Bound: ``h_max = 1.25 h0``; the lubrication speed on a vertical surface (the released body's
@@ -122,7 +130,7 @@ def test_very_high_viscosity(report):
     Case check: the lava creeps downhill (its front advances 20 m or more), nothing goes uphill.
     """
     h0, mu = 5.0, 1.0e8
-    sc = _body(mu, h0, 1.0e6)
+    sc = _body(mu, h0, 1.0e6, integrator)
     h_max = 1.25 * h0
     ds, watch = run_case(
         sc, speed_bound=_bounds(sc, mu, h_max), thickness_bound=h_max, why="(lubrication)"
@@ -142,7 +150,7 @@ def test_very_high_viscosity(report):
         pytest.param(SLOPE, 1.25, id="slope-full", marks=pytest.mark.slow),
     ],
 )
-def test_very_thin_flow(slope, particle_spacing, report):
+def test_very_thin_flow(slope, particle_spacing, integrator, report):
     """A 2 cm thick body of 100 Pa s lava (fluid enough to move in the run), 20000 s.
 
     Bound: ``h_max = 1.25 h0``; the lubrication speed on a vertical surface,
@@ -158,7 +166,7 @@ def test_very_thin_flow(slope, particle_spacing, report):
     Case check: the sheet neither thickens nor goes uphill, and on the slope it runs downhill.
     """
     h0, mu = 0.02, 100.0
-    sc = _body(mu, h0, 20_000.0, particle_spacing=particle_spacing, slope=slope)
+    sc = _body(mu, h0, 20_000.0, integrator, particle_spacing=particle_spacing, slope=slope)
     h_max = 1.25 * h0
     ds, watch = run_case(
         sc, speed_bound=_bounds(sc, mu, h_max), thickness_bound=h_max, why="(lubrication)"
