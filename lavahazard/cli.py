@@ -18,7 +18,7 @@ from pathlib import Path
 import click
 
 from ._version import __version__
-from .errors import LavaHazardError, LavaHazardWarning
+from .errors import LavaHazardError, LavaHazardWarning, SolverError
 
 __all__ = ["main"]
 
@@ -178,7 +178,12 @@ def run(scenario_file, output, overrides, render_path, quiet, member):
         )
     written = []
     try:
-        ds = simulate(scenario, progress=not quiet)
+        try:
+            ds = simulate(scenario, progress=not quiet)
+        except SolverError as exc:
+            # the solver knows the time and the particle, not the file: say which run failed
+            where = scenario.path if scenario.path is not None else scenario.source
+            raise SolverError(f"{where}: {exc}") from None
         io.write_netcdf(ds, out)
         written.append(out)
         if picture is not None:

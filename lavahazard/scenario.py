@@ -91,6 +91,10 @@ DEFAULT_SCENARIO: Path = Path(__file__).with_name("scenarios") / "synthetic_stra
 
 _MAX_DURATION = 3.2e7  # s, about a year
 _MAX_EFFUSION_RATE = 1.0e5  # m3 s-1, well above the largest historical basaltic rates
+#: Most hazard-map updates a run may ask for: a non-zero ``[output] record_interval`` is at
+#: least ``duration / MAX_RECORDS`` (a shorter one, below the resolution of the time itself,
+#: never let a run advance).
+MAX_RECORDS = 1.0e6
 _SYNTHETIC_KINDS = ("flat", "plane", "cone", "bowl", "step", "channel")
 
 
@@ -710,7 +714,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
             default=0.0,
             unit="s",
             lo=0.0,
-            doc="Time between updates of the hazard maps; 0 updates them every step.",
+            doc="Time between updates of the hazard maps; 0 updates them every step, otherwise "
+            "at least duration / 1e6.",
         ),
     },
 }
@@ -1941,6 +1946,15 @@ def _validate(data: Mapping, *, source: str, base_dir: Path, default_name: str) 
             problems.add(
                 f"[run] output_times = {_show(list(times))}: must be strictly "
                 f"increasing (item {i} = {_num(t)} s follows {_num(times[i - 1])} s)"
+            )
+
+    interval, duration = output["record_interval"], run["duration"]
+    if interval is not _INVALID and duration is not _INVALID:
+        shortest = duration / MAX_RECORDS
+        if 0.0 < interval < shortest:
+            problems.add(
+                f"[output] record_interval = {_num(interval)} s is out of range: must be 0 "
+                f"(every step) or at least duration / {MAX_RECORDS:.0e} = {_num(shortest)} s"
             )
 
     _check_terrain_keys(ter, base_dir, problems)

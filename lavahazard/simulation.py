@@ -18,7 +18,7 @@ import warnings
 import numpy as np
 
 from .effects import Effects
-from .errors import LavaHazardWarning, ScenarioError
+from .errors import LavaHazardWarning, ScenarioError, TerrainError
 from .maps import build_dataset
 from .recording import GridRecorder
 from .solver import LavaProperties, Numerics, SPHSolver, default_min_separation
@@ -101,6 +101,89 @@ def _check_sources_on_terrain(scenario, ta, source):
             )
 
 
+#: The terrain cell (m) the solver accepts: a DEM's or a synthetic terrain's node spacing.
+CELL_RANGE = (1.0e-3, 1.0e5)
+#: Finest particle spacing, in terrain cells (a finer one samples the terrain no better).
+MIN_PARTICLE_SPACING_CELLS = 0.01
+#: The thickness (m) a particle may carry (``[numerics] particle_thickness``, the initial
+#: body's, or the vents' thickness scale): within it the particle volume, the diffusivity
+#: ``rho g h^3 / (3 mu)`` and the step floor stay normal floating-point numbers.
+PARTICLE_THICKNESS_RANGE = (1.0e-6, 1.0e6)
+
+
+def _check_particles(scenario, ta, spacing, thickness, source):
+    """Raise ScenarioError unless the terrain cell, particle spacing and thickness are usable."""
+    t = scenario.terrain
+    cell_key = f"the DEM file {t.path}'s cell size" if t.kind == "file" else "[terrain] spacing"
+    lo, hi = CELL_RANGE
+    if not lo <= ta.dx <= hi:
+        raise ScenarioError(
+            f"{source}: {cell_key} = {ta.dx:g} m is out of range: must be in [{lo:g}, {hi:g}] m"
+        )
+    n_rows, n_cols = ta.closed.shape
+    lo = MIN_PARTICLE_SPACING_CELLS * ta.dx
+    hi = min(n_rows - 1, n_cols - 1) * ta.dx
+    if not lo <= spacing <= hi:
+        raise ScenarioError(
+            f"{source}: [numerics] particle_spacing = {spacing:g} m is out of range for this "
+            f"terrain: must be in [{lo:g}, {hi:g}] m (a hundredth of its {ta.dx:g} m cell to "
+            "its shorter side)"
+        )
+    nm = scenario.numerics
+    if nm.particle_thickness is not None:
+        origin = "[numerics] particle_thickness"
+    elif scenario.initial is not None:
+        origin = "[initial] thickness"
+    else:
+        origin = (
+            "the vents' thickness scale (3 mu Q / (rho g))^(1/4), from [lava] viscosity, "
+            "density, [physics] gravity and the largest effusion rate; set [numerics] "
+            "particle_thickness instead"
+        )
+    lo, hi = PARTICLE_THICKNESS_RANGE
+    if not lo <= thickness <= hi:
+        raise ScenarioError(
+            f"{source}: {origin} = {thickness:g} m is out of range for a particle's thickness: "
+            f"must be in [{lo:g}, {hi:g}] m"
+        )
+
+
+def _check_initial_body(initial, spacing, source):
+    """Raise ScenarioError when the initial body is narrower than one particle spacing."""
+    if initial is None:
+        return
+    if initial.shape == "cylinder":
+        sizes = (("[initial] radius", initial.radius),)
+    else:
+        sizes = (
+            ("[initial] x_max - x_min", initial.x_max - initial.x_min),
+            ("[initial] y_max - y_min", initial.y_max - initial.y_min),
+        )
+    for what, size in sizes:
+        if not size >= spacing:
+            raise ScenarioError(
+                f"{source}: {what} = {size:g} m is smaller than [numerics] particle_spacing = "
+                f"{spacing:g} m: the body must span at least one particle spacing (make it "
+                "larger or the particle spacing smaller)"
+            )
+
+
+def _check_something_erupts(scenario, solver, source):
+    """Raise ScenarioError when the run would emit no particle at all (an empty result)."""
+    if scenario.initial is not None:
+        return
+    duration = float(scenario.run.duration)
+    erupted = sum(v.volume_between(0.0, duration) for v in solver.emitter.vents)
+    particle = solver.emitter.particle_volume
+    if erupted < particle:
+        raise ScenarioError(
+            f"{source}: the vents erupt {erupted:.6g} m3 in the {duration:g} s of [run] "
+            f"duration, less than one particle ({particle:.6g} m3 = particle_spacing^2 x "
+            "particle thickness), so nothing would flow: lengthen [run] duration, raise the "
+            "effusion rate, or lower [numerics] particle_spacing or particle_thickness"
+        )
+
+
 def build_solver(scenario, grid=None):
     """Build the terrain and the solver a scenario describes.
 
@@ -118,19 +201,28 @@ def build_solver(scenario, grid=None):
     """
     t = scenario.terrain
     crs = t.crs
-    if grid is None:
-        grid, crs = load_terrain(
-            t.kind, shape=t.shape, spacing=t.spacing, path=t.path, crs=t.crs,
-            nodata_value=t.nodata_value, **t.params,
-        )  # fmt: skip
-    ta = terrain_arrays(grid)
     source = str(scenario.path) if scenario.path is not None else scenario.source
+    if grid is None:
+        try:
+            grid, crs = load_terrain(
+                t.kind, shape=t.shape, spacing=t.spacing, path=t.path, crs=t.crs,
+                nodata_value=t.nodata_value, **t.params,
+            )  # fmt: skip
+        except TerrainError as exc:
+            if t.kind == "file":
+                raise  # its message names the DEM file
+            # a synthetic terrain's parameter out of the terrain function's range
+            raise ScenarioError(f'{source}: [terrain] kind = "{t.kind}": {exc}') from None
+    ta = terrain_arrays(grid)
     _check_sources_on_terrain(scenario, ta, source)
     nm = scenario.numerics
     spacing = nm.particle_spacing if nm.particle_spacing is not None else 0.5 * ta.dx
+    thickness = reference_thickness(scenario)
+    _check_particles(scenario, ta, spacing, thickness, source)
+    _check_initial_body(scenario.initial, spacing, source)
     numerics = Numerics(
         particle_spacing=spacing,
-        particle_thickness=reference_thickness(scenario),
+        particle_thickness=thickness,
         smoothing_factor=nm.smoothing_factor,
         variable_smoothing=nm.variable_smoothing,
         max_smoothing_ratio=nm.max_smoothing_ratio,
@@ -231,6 +323,9 @@ def simulate(scenario, *, progress: bool = False, grid=None):
     """
     t_start = _time.perf_counter()
     solver, grid, crs = build_solver(scenario, grid)
+    _check_something_erupts(
+        scenario, solver, str(scenario.path) if scenario.path is not None else scenario.source
+    )
     duration = float(scenario.run.duration)
     outs = scenario.output
     recorder = GridRecorder(

@@ -647,7 +647,9 @@ class SPHSolver:
         )
         first = GRID_FIRST_STEP * explicit if math.isfinite(explicit) else dt_cap
         dt_trial = getattr(self, "_dt_next", None) or first
-        dt = min(dt_cap, dt_trial)
+        # no trial below the floor: a step the controller finds accurate there is taken at
+        # the floor, one it does not is the collapse reported below
+        dt = min(dt_cap, max(dt_trial, self.dt_floor))
         cell = nm.particle_spacing
         # each particle's mobility coefficient c = M / h^2 (K = c h^3), volume-weighted per cell
         coef_p = mob / self.thickness**2
@@ -689,22 +691,25 @@ class SPHSolver:
             # Below the explicit limit the estimate no longer falls with dt: the deposit's
             # short-wave noise relaxes within any step and sets a floor; such a step is as
             # accurate as an explicit one and is taken (if Newton converged).
-            floor = max(self.dt_floor, explicit if converged else 0.0)
-            if ratio <= 1.0 or dt <= floor:
+            if ratio <= 1.0 or (converged and dt <= explicit):
                 break
+            if dt <= self.dt_floor:
+                raise SolverError(
+                    f"implicit time step collapsed: at t = {self.t:.6g} s a step of {dt:.3e} s "
+                    f"(the floor {self.dt_floor:.3e} s, [numerics] min_dt or the scene's own) "
+                    f"has a local error of {res.error:.3g} of the volume, above the bound "
+                    f"{nm.implicit_tolerance:g}"
+                    + ("" if converged else " (its Newton iteration did not converge)")
+                    + "; lower [numerics] min_dt, raise implicit_tolerance, or raise the "
+                    "particle spacing"
+                )
+            floor = max(self.dt_floor, explicit if converged else 0.0)
             c["rejected_steps"] = c.get("rejected_steps", 0) + 1
             rejected = True
             # the retry from the error as if first order: near fronts and freezing lobes the
             # estimate falls about as dt (0.114, 0.101, 0.094 at 121, 103, 92 s on the ten-day
             # scene), and the second-order rule, 0.9 / sqrt(ratio), took up to three tries
             dt = max(dt * min(max(0.9 / ratio, 0.1), 0.9), min(floor, dt))
-        if rejected and dt < self.dt_floor and dt < dt_cap:
-            raise SolverError(
-                f"implicit time step collapsed to {dt:.3e} s (floor {self.dt_floor:.3e} s) "
-                f"at t = {self.t:.6g} s: local error {res.error:.3g} of the volume "
-                f"(bound {nm.implicit_tolerance:g}); raise [numerics] implicit_tolerance, or the "
-                "particle spacing"
-            )
         h_start, h_end = h0.ravel(), res.h_end.ravel()
         new_x, new_y = transport(op, self.x, self.y, rad, res.moved, h_start, h_end)
         # the lubrication law's range is judged on the grid's velocity at the step's end, where

@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import warnings
 
 import pytest
 from stability_invariants import (
@@ -97,14 +98,20 @@ def test_high_effusion_rate_from_a_small_vent(
         ds, watch = run_case(sc, speed_bound=bound, why="(inviscid)")
         assert "lubrication_advisory" not in ds.attrs
     else:
-        with pytest.warns(LavaHazardWarning, match="add 'inertia' to \\[physics\\] effects"):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", LavaHazardWarning)
             ds, watch = run_case(
                 sc,
                 speed_bound=physical_speed_bound(h_max, MU, high - low),
                 thickness_bound=h_max,
                 why="(inviscid)",
             )
-        assert ds.attrs["inertial_volume_share"] > 0.05
+        advised = [w for w in caught if "add 'inertia' to [physics] effects" in str(w.message)]
+        share = ds.attrs["inertial_volume_share"]
+        assert advised and share > 0.05, (
+            f"no lubrication advisory: {share:.1%} of the lava above a reduced Reynolds number "
+            f"of 1 (max {ds.attrs['max_reduced_reynolds']:.3g}); warnings {caught}"
+        )
     s = watch.solver
     report(
         f"{watch.summary()}; {s.n} particles, emitted {s.emitted_volume:.0f} m3; reduced "

@@ -69,14 +69,23 @@ def test_steps_respect_their_limits_and_are_counted(integrator, report):
 def test_step_collapse_stops_with_where_and_why(numerics, integrator):
     """A floor above what the scene needs: the run stops at its first step with a SolverError
     naming the time, the limit that collapsed, the particle's position (inside the body), its
-    thickness and speed, and what to change."""
+    thickness and speed, and what to change. For the implicit integrator the limit is its
+    accuracy controller's: the message names the time, the floor and the step's local error
+    (a property of the whole lava, not of one particle)."""
     sc = _spreading(integrator, **numerics)
-    with pytest.raises(lh.SolverError) as info:
+    try:
         lh.simulate(sc)
-    message = str(info.value)
+    except lh.SolverError as exc:
+        message = str(exc)
+    else:
+        raise AssertionError("the run finished: no SolverError for the floor")
     assert "time step collapsed" in message
     assert re.search(r"floor \d\.\d+e[+-]\d+ s", message)
     assert re.search(r"at t = 0 s", message)
+    assert "min_dt" in message
+    if integrator == "implicit":
+        assert re.search(r"local error of [\d.e+-]+ of the volume, above the bound", message)
+        return
     assert "diffusive limit" in message
     where = re.search(
         r"particle \((-?[\d.]+), (-?[\d.]+)\) m with thickness ([\d.e+-]+) m", message
@@ -86,4 +95,3 @@ def test_step_collapse_stops_with_where_and_why(numerics, integrator):
     assert BOX["x_min"] <= x <= BOX["x_max"] and BOX["y_min"] <= y <= BOX["y_max"]
     assert 0.0 < h <= 1.25 * H0
     assert re.search(r"speed [\d.e+-]+ m/s", message)
-    assert "min_dt" in message
