@@ -298,9 +298,7 @@ API: tuple[tuple[str, tuple[ApiEntry, ...]], ...] = (
     ),
     (
         "The Landlab component",
-        (
-            ApiEntry("lavahazard.component.LavaFlowSPH"),
-        ),
+        (ApiEntry("lavahazard.component.LavaFlowSPH"),),
     ),
     (
         "Ensembles",

@@ -22,10 +22,12 @@ numbers blanked out, so that one message with different values counts once).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import re
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +47,7 @@ NAN_BY_CONTRACT = ("arrival_time", "topographic__elevation", "lava_temperature",
 # what the module's runs met: outcome counts and the distinct error messages
 OUTCOMES = {"run": 0, "error": 0}
 MESSAGES: dict[str, str] = {}
+SLOWEST: list[tuple[float, str]] = []  # the three slowest cases: (wall time s, case)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -57,11 +60,10 @@ def fuzz_summary(request):
         f"CLI fuzz: {sum(OUTCOMES.values())} cases, {OUTCOMES['run']} runs, "
         f"{OUTCOMES['error']} user errors, {len(MESSAGES)} distinct error messages"
     ] + [f"  {m}" for m in sorted(MESSAGES)]
-    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
-    if reporter is not None:
-        reporter.write_line("\n".join(lines))
-    else:
-        print("\n".join(lines))
+    lines += ["slowest cases:"] + [f"  {t:.1f} s {case}" for t, case in SLOWEST]
+    capture = request.config.pluginmanager.get_plugin("capturemanager")
+    with capture.global_and_fixture_disabled() if capture else contextlib.nullcontext():
+        print("\n" + "\n".join(lines))
 
 
 # ------------------------------------------------------------------------------------------
@@ -398,7 +400,10 @@ def _blank(message: str, folder: Path) -> str:
 
 
 def run_case(terrain, dem_kind, muts):
-    """Write the case, run ``lavahazard run`` on it and check how it ended; return the outcome."""
+    """Write the case, run ``lavahazard run`` on it and check how it ended.
+
+    Returns ``("run", [])`` or ``("error", lines of the message)``.
+    """
     data = base_scenario(terrain)
     for m in muts:
         mutate(data, m)
@@ -410,7 +415,11 @@ def run_case(terrain, dem_kind, muts):
         dem.write_text(dem_text(dem_kind if terrain == "file" else "plane"))
         out = folder / "out" / "result.nc"
         out.parent.mkdir()
+        start = time.perf_counter()
         result = CliRunner().invoke(main, ["run", str(scenario), "-o", str(out), "-q"])
+        SLOWEST.append((time.perf_counter() - start, repr((terrain, dem_kind, muts))))
+        SLOWEST.sort(reverse=True)
+        del SLOWEST[3:]
         what = f"case:\n{scenario.read_text()}\nDEM: {dem_kind}\nstderr:\n{result.stderr}"
         if result.exception is not None and not isinstance(result.exception, SystemExit):
             import traceback
@@ -421,7 +430,7 @@ def run_case(terrain, dem_kind, muts):
         if result.exit_code == 0:
             _check_run(out, what)
             OUTCOMES["run"] += 1
-            return "run"
+            return "run", []
         assert result.exit_code == EXIT_USER_ERROR, f"exit status {result.exit_code}\n{what}"
         assert not out.exists(), f"an output was written\n{what}"
         assert list(out.parent.iterdir()) == [], f"files left in the output folder\n{what}"
@@ -433,7 +442,7 @@ def run_case(terrain, dem_kind, muts):
             )
             MESSAGES.setdefault(_blank(line.removeprefix("error: "), folder), line)
         OUTCOMES["error"] += 1
-        return "error"
+        return "error", lines
 
 
 def _check_run(out: Path, what: str):
@@ -494,5 +503,101 @@ def test_cli_ends_in_a_run_or_a_user_error_long(case):
 
 def test_the_base_cases_run():
     """The unmutated scenarios are valid and run (the fuzzing starts from cases that pass)."""
-    assert run_case("plane", "plane", []) == "run"
-    assert run_case("file", "plane", []) == "run"
+    assert run_case("plane", "plane", [])[0] == "run"
+    assert run_case("file", "plane", [])[0] == "run"
+
+
+@pytest.mark.parametrize("dem_kind", DEM_KINDS)
+def test_odd_dems(dem_kind):
+    """Every odd DEM, with the valid scenario: a run where the DEM can carry lava (all elevations
+    equal; one open cell under the vent; a nodata hole under the vent, which is land filled from
+    its neighbours), else an error naming the DEM file or the vent's node."""
+    outcome, lines = run_case("file", dem_kind, [])
+    runs = {"plane", "flat", "one-open-cell"}
+    assert outcome == ("run" if dem_kind in runs else "error"), lines
+    if dem_kind == "nodata-at-vent":
+        assert "lies on a nodata (closed) node" in lines[0]
+    if dem_kind == "non-square":
+        assert "only square cells are supported" in lines[0]
+
+
+NO_VENTS = ("no-vents", None, None)
+CYLINDER = [("set", "initial.shape", "cylinder"), ("set", "initial.x", 25.0),
+            ("set", "initial.y", 20.0), ("set", "initial.thickness", 1.0), NO_VENTS]  # fmt: skip
+BOX = [("set", "initial.shape", "box"), ("set", "initial.x_min", 0.0),
+       ("set", "initial.y_min", 0.0), ("set", "initial.y_max", 40.0),
+       ("set", "initial.thickness", 1.0), NO_VENTS]  # fmt: skip
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize(
+    ("mutations", "needle"),
+    [
+        # ZeroDivisionError: a particle volume that underflows to zero
+        pytest.param([("set", "numerics.particle_spacing", 5e-324)],
+                     "[numerics] particle_spacing = 4.94066e-324 m is out of range for this "
+                     "terrain: must be in [0.05, 40] m", id="particle-spacing-tiny"),
+        # a run with no particle at all: one particle larger than the terrain
+        pytest.param([("set", "numerics.particle_spacing", 1e6)],
+                     "[numerics] particle_spacing = 1e+06 m is out of range", id="particle-spacing-huge"),
+        # ZeroDivisionError and OverflowError
+        pytest.param([("set", "numerics.particle_thickness", 5e-324)],
+                     "[numerics] particle_thickness = 4.94066e-324 m is out of range for a "
+                     "particle's thickness: must be in [1e-06, 1e+06] m", id="particle-thickness-tiny"),
+        pytest.param([("set", "numerics.particle_thickness", 1e300)],
+                     "[numerics] particle_thickness = 1e+300 m is out of range", id="particle-thickness-huge"),
+        # empty results: the run erupts less than one particle
+        pytest.param([("set", "vents.0.effusion_rate", 5e-324)],
+                     "less than one particle", id="rate-tiny"),
+        pytest.param([("set", "lava.viscosity", 1e15)], "less than one particle",
+                     id="viscosity-top-of-range"),
+        pytest.param([("delete", "vents.0.effusion_rate", None),
+                      ("set", "vents.0.effusion_curve", [[0.0, 1.0], [1e300, 1.0]])],
+                     "less than one particle", id="curve-slow"),
+        # ZeroDivisionError: a body with no lattice point; SolverError: non-finite velocity
+        pytest.param([*CYLINDER, ("set", "initial.radius", 1e-3)],
+                     "[initial] radius = 0.001 m is smaller than [numerics] particle_spacing = "
+                     "2.5 m", id="cylinder-below-spacing"),
+        pytest.param([*BOX, ("set", "initial.x_max", 5e-324)],
+                     "[initial] x_max - x_min = 4.94066e-324 m is smaller than", id="box-below-spacing"),
+        # a TerrainError that named neither the file nor the section
+        pytest.param([("set", "terrain.slope_deg", 89.9)],
+                     '[terrain] kind = "plane": slope_deg (degrees) must be in [0.0, 89.0], got 89.9',
+                     id="terrain-parameter"),
+        # a run that never advanced
+        pytest.param([("set", "output.record_interval", 5e-324)],
+                     "[output] record_interval = 4.94066e-324 s is out of range: must be 0 (every "
+                     "step) or at least duration / 1e+06 = 2e-06 s", id="record-interval-tiny"),
+        # a DEM cell the solver cannot use
+        pytest.param([("set", "terrain.spacing", 1e300)],
+                     "[terrain] spacing = 1e+300 m is out of range: must be in [0.001, 100000] m",
+                     id="cell-huge"),
+    ],
+)  # fmt: skip
+def test_defects_found_by_fuzzing(mutations, needle):
+    """Each case the fuzzing found ending in a traceback, an empty result or a hang now ends
+    in a one-line error that names the scenario file, the key, its value and the range."""
+    outcome, lines = run_case("plane", "plane", mutations)
+    assert outcome == "error"
+    assert len(lines) == 1 and needle in lines[0], lines
+
+
+def test_a_solver_failure_names_the_scenario(tmp_path):
+    """A SolverError from the run (here the implicit step's collapse below ``min_dt``) is
+    printed with the scenario file in front, exit status 2 and no output."""
+    body = [
+        ("set", "initial.shape", "box"),
+        ("set", "initial.x_min", 10.0),
+        ("set", "initial.x_max", 30.0),
+        ("set", "initial.y_min", 10.0),
+        ("set", "initial.y_max", 30.0),
+        ("set", "initial.thickness", 2.0),
+        NO_VENTS,
+    ]
+    outcome, lines = run_case(
+        "plane", "plane", [*body, ("set", "numerics.integrator", "implicit"),
+                           ("set", "numerics.min_dt", 100.0), ("set", "run.duration", 200.0),
+                           ("set", "run.output_times", [])]
+    )  # fmt: skip
+    assert outcome == "error"
+    assert "case.toml: implicit time step collapsed" in lines[0], lines

@@ -176,6 +176,20 @@ def terrain_grid(scenario):
 #: Every time integrator of ``[numerics] integrator``; each hard case runs with each of them.
 INTEGRATORS = ("euler", "heun", "implicit")
 
+#: Why the grid implicit integrator overshoots the vent-thickness bounds (the strict xfails of
+#: the vent cases, ``INTEGRATOR_XFAIL`` in their modules), measured on the coast case: the
+#: step after the first particle's (2.2 s) runs to the time of the figure, 10 to 24 s steps
+#: follow, and the thickest particle lies within 7 m of the vent.
+VENT_PILE_UP = (
+    "the grid implicit step's second step, the first with lava to solve for, runs from a single "
+    "particle to the time of the figure (its trial is 10 explicit limits of one thin particle, and "
+    "the grid's error estimate accepts it), and the particles born in it are put at a random "
+    "share of the displacement at their vent point (SPHSolver._follow_supply), a placement the "
+    "estimate does not judge: they pile up around the vent. Limiting each step's supply to the "
+    "lava already present moved the overshoot to later steps (the pit case: 6.5 m against "
+    "5.0 m at step 9) instead of removing it"
+)
+
 
 def scene(
     *,

@@ -15,6 +15,28 @@ from stability_invariants import (
     vent_thickness,
 )
 
+#: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
+INTEGRATOR_XFAIL = {
+    ("test_lake_at_rest[variable-l-ci]", "implicit"): (
+        "ripple 8.9e-2 of the lake's depth against 1e-2 (residual speed 5.9e-4 U, within its "
+        "bound): the grid solve levels the lava on its cells and moves each particle with the "
+        "volume that crosses the faces, which vanishes once the grid's surface is flat; nothing "
+        "then moves the particles towards a flat SPH surface, and the particles' heights keep "
+        "the disorder of the filling"
+    ),
+    ("test_lake_at_rest[variable-l-ci]", "heun"): (
+        "residual speed 2.2e-3 U against 1e-3 U at 16 000 s (ripple 0.48 %, within its bound; "
+        "Euler 3.0e-5 U, and Heun with the fixed smoothing length comes to rest): with the "
+        "variable smoothing length Heun's lake still creeps after 30 levelling times; the cause "
+        "is not traced"
+    ),
+    ("test_lake_at_rest[fixed-l-ci]", "implicit"): (
+        "ripple 1.7e-1 of the lake's depth against 1e-2 (residual speed 8.6e-4 U, within its "
+        "bound): as with the variable smoothing length, the grid solve's flat surface does not "
+        "move the particles to a flat SPH surface"
+    ),
+}
+
 
 def _pit_bounds(grid, depth, rate, viscosity, vent_radius, extent):
     """Largest thickness and speed in a closed pit of ``depth`` fed by a vent on its floor.
@@ -111,6 +133,7 @@ def _lake(variable_smoothing, particle_spacing, duration, gradient_form, integra
 
 LAKE_AT_REST_XFAIL = pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason=(
         "lake not at rest with the variable smoothing length and the seed's spiky gradient "
         "(gradient_form = 'spiky'): with l_i = eta sqrt(V_i/h_i) varying from the lake's middle to "

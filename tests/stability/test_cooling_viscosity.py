@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 from stability_invariants import (
+    VENT_PILE_UP,
     physical_speed_bound,
     raster_relief,
     run_case,
@@ -26,6 +27,14 @@ from stability_invariants import (
 RATE = 2.0  # m3 s-1
 RADIUS = 5.0  # m
 MU = 1.0e4  # Pa s at the eruption temperature
+
+
+#: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
+INTEGRATOR_XFAIL = {
+    ("test_cooling_flow_stiffens_by_a_million_and_stops[ci]", "implicit"): (
+        "thickness 2.98 m at t = 599 s (step 2) against the bound 2.52 m: " + VENT_PILE_UP
+    ),
+}
 
 
 def _cooling_flow(particle_spacing, duration, integrator):

@@ -17,6 +17,21 @@ import lavahazard as lh
 H0, MU = 2.0, 1.0e4  # m, Pa s
 BOX = {"shape": "box", "x_min": 40.0, "x_max": 60.0, "y_min": 40.0, "y_max": 60.0, "thickness": H0}
 
+#: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
+INTEGRATOR_XFAIL = {
+    ("test_steps_respect_their_limits_and_are_counted", "implicit"): (
+        "the implicit steps are chosen by its accuracy controller, not by the explicit limits "
+        "these counters count: 0 diffusive, 0 advective and 1 capped of 9 steps (its own "
+        "counters are the extra implicit_steps and dt_over_explicit)"
+    ),
+    ("test_step_collapse_stops_with_where_and_why[implied-floor]", "implicit"): (
+        "no collapse: the implied floor, 1e-6 C_diff l0^2 / D(h_ref) = 3.1 s, is a floor for the "
+        "explicit limit; the implicit steps are accurate above it (9 steps for the 600 s), so "
+        "the case's premise, a floor above what the scene needs, does not hold for this "
+        "integrator"
+    ),
+}
+
 
 def _spreading(integrator, duration=600.0, **numerics):
     return scene(
