@@ -191,7 +191,7 @@ def base_scenario(terrain: str) -> dict:
 
 #: Keys the mutations pick from (``vents.0.x`` is the first vent's key).
 KEYS = (
-    "run.duration", "run.output_times", "run.seed", "run.name",
+    "run.output_times", "run.seed", "run.name",
     "terrain.kind", "terrain.shape", "terrain.spacing", "terrain.slope_deg", "terrain.path",
     "terrain.nodata_value", "terrain.crs",
     "lava.viscosity", "lava.density", "lava.yield_strength", "lava.eruption_temperature",
@@ -316,8 +316,13 @@ def _get_container(data: dict, path: str, create: bool):
     return node, parts[-1]
 
 
+#: ``[run] duration`` values: odd ones and valid ones of at most 2 s (the cases stay short).
+DURATIONS = (math.nan, math.inf, -math.inf, -1.0, 0.0, -0.0, 5e-324, 1e-300, 1e-3, 0.5, 2.0, 2,
+             3.3e7, "2", True, [], [2.0], {"a": 1})  # fmt: skip
+
 mutations = st.one_of(
     st.tuples(st.just("set"), st.sampled_from(KEYS), odd_values),
+    st.tuples(st.just("set"), st.just("run.duration"), st.sampled_from(DURATIONS)),
     st.sampled_from(EDGES).map(lambda kv: ("set", kv[0], kv[1])),
     st.tuples(st.just("delete"), st.sampled_from(KEYS), st.none()),
     st.tuples(
@@ -482,12 +487,12 @@ FUZZ_SETTINGS = dict(
 
 
 @pytest.mark.timeout(900)
-@settings(max_examples=150, derandomize=True, **FUZZ_SETTINGS)
+@settings(max_examples=300, derandomize=True, **FUZZ_SETTINGS)
 @given(cases)
 @example(("plane", "plane", []))  # the base case runs
 @example(("file", "plane", []))
 def test_cli_ends_in_a_run_or_a_user_error(case):
-    """150 generated cases (fixed by ``derandomize``, so CI tries the same ones), and the
+    """300 generated cases (fixed by ``derandomize``, so CI tries the same ones), and the
     regression examples of the defects the fuzzing found."""
     run_case(*case)
 

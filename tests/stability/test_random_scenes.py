@@ -10,10 +10,11 @@ cases 4 and 5.
 import math
 
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 from stability_invariants import (
     DENSITY,
+    VENT_PILE_UP,
     StepWatch,
     lubrication_speed,
     physical_speed_bound,
@@ -124,11 +125,23 @@ def _check(sc, h_max, speed, n_steps):
     assert solver.emitted_volume > 0.0
 
 
+#: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
+INTEGRATOR_XFAIL = {
+    ("test_random_scenes_keep_the_invariants", "implicit"): (
+        "the first failing scene (of the fixed 12, reported unshrunk): thickness 9.8 m at "
+        "t = 156 288 s (step 2) against its bound 5.3 m (the shrunk scene: 7.6 m at t = 3553 s, "
+        "step 2, against 1.84 m): " + VENT_PILE_UP
+    ),
+}
+
+
 @pytest.mark.timeout(600)
 @settings(
     max_examples=12,
     deadline=None,
     derandomize=True,
+    # a failing scene is reported as drawn: shrinking it costs minutes (the slow test shrinks)
+    phases=(Phase.explicit, Phase.reuse, Phase.generate),
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
 @given(data=st.data())
