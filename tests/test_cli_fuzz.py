@@ -587,7 +587,7 @@ def test_defects_found_by_fuzzing(mutations, needle):
     assert len(lines) == 1 and needle in lines[0], lines
 
 
-def test_a_solver_failure_names_the_scenario(tmp_path):
+def test_a_solver_failure_names_the_scenario():
     """A SolverError from the run (here the implicit step's collapse below ``min_dt``) is
     printed with the scenario file in front, exit status 2 and no output."""
     body = [
