@@ -298,7 +298,9 @@ API: tuple[tuple[str, tuple[ApiEntry, ...]], ...] = (
     ),
     (
         "The Landlab component",
-        (ApiEntry("lavahazard.component.LavaFlowSPH"),),
+        (
+            ApiEntry("lavahazard.component.LavaFlowSPH"),
+        ),
     ),
     (
         "Ensembles",
