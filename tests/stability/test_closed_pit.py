@@ -19,10 +19,10 @@ from stability_invariants import (
 INTEGRATOR_XFAIL = {
     ("test_lake_at_rest[variable-l-ci]", "implicit"): (
         "ripple 8.9e-2 of the lake's depth against 1e-2 (residual speed 5.9e-4 U, within its "
-        "bound): the grid solve levels the lava on its cells and moves each particle with the "
-        "volume that crosses the faces, which vanishes once the grid's surface is flat; nothing "
-        "then moves the particles towards a flat SPH surface, and the particles' heights keep "
-        "the disorder of the filling"
+        "bound): the lake has stopped without levelling. Not only the particles' heights: a "
+        "probe of the fixed-length lake stepped to 16 000 s found the grid solve's own surface "
+        "varying by 15 % of the depth over its interior cells, so the step stops the lake "
+        "before its surface is flat; the cause is not traced further"
     ),
     ("test_lake_at_rest[variable-l-ci]", "heun"): (
         "residual speed 2.2e-3 U against 1e-3 U at 16 000 s (ripple 0.48 %, within its bound; "
@@ -32,8 +32,8 @@ INTEGRATOR_XFAIL = {
     ),
     ("test_lake_at_rest[fixed-l-ci]", "implicit"): (
         "ripple 1.7e-1 of the lake's depth against 1e-2 (residual speed 8.6e-4 U, within its "
-        "bound): as with the variable smoothing length, the grid solve's flat surface does not "
-        "move the particles to a flat SPH surface"
+        "bound): stopped without levelling, as with the variable smoothing length (the grid "
+        "solve's own surface varies by 15 % of the depth at 16 000 s); not traced further"
     ),
 }
 
