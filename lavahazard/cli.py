@@ -20,7 +20,7 @@ from pathlib import Path
 import click
 
 from ._version import __version__
-from .errors import LavaHazardError, LavaHazardWarning
+from .errors import LavaHazardError, LavaHazardWarning, SolverError
 
 __all__ = ["main"]
 
@@ -290,10 +290,15 @@ def run(scenario_file, output, overrides, render_path, member, force_progress, q
     )
     written = []
     try:
-        ds = simulate(
-            scenario, progress=say.progress(force_progress), checkpoint=ckpt,
-            checkpoint_every=60.0 * checkpoint_every, resume=resume,
-        )  # fmt: skip
+        try:
+            ds = simulate(
+                scenario, progress=say.progress(force_progress), checkpoint=ckpt,
+                checkpoint_every=60.0 * checkpoint_every, resume=resume,
+            )  # fmt: skip
+        except SolverError as exc:
+            # the solver knows the time and the particle, not the file: say which run failed
+            where = scenario.path if scenario.path is not None else scenario.source
+            raise SolverError(f"{where}: {exc}") from None
         io.write_netcdf(ds, out)
         ckpt.unlink(missing_ok=True)
         remove_stale_temporaries(ckpt)

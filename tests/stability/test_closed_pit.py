@@ -15,6 +15,28 @@ from stability_invariants import (
     vent_thickness,
 )
 
+#: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
+INTEGRATOR_XFAIL = {
+    ("test_lake_at_rest[variable-l-ci]", "implicit"): (
+        "ripple 8.9e-2 of the lake's depth against 1e-2 (residual speed 5.9e-4 U, within its "
+        "bound): the lake has stopped without levelling. Not only the particles' heights: a "
+        "probe of the fixed-length lake stepped to 16 000 s found the grid solve's own surface "
+        "varying by 15 % of the depth over its interior cells, so the step stops the lake "
+        "before its surface is flat; the cause is not traced further"
+    ),
+    ("test_lake_at_rest[variable-l-ci]", "heun"): (
+        "residual speed 2.2e-3 U against 1e-3 U at 16 000 s (ripple 0.48 %, within its bound; "
+        "Euler 3.0e-5 U, and Heun with the fixed smoothing length comes to rest): with the "
+        "variable smoothing length Heun's lake still creeps after 30 levelling times; the cause "
+        "is not traced"
+    ),
+    ("test_lake_at_rest[fixed-l-ci]", "implicit"): (
+        "ripple 1.7e-1 of the lake's depth against 1e-2 (residual speed 8.6e-4 U, within its "
+        "bound): stopped without levelling, as with the variable smoothing length (the grid "
+        "solve's own surface varies by 15 % of the depth at 16 000 s); not traced further"
+    ),
+}
+
 
 def _pit_bounds(grid, depth, rate, viscosity, vent_radius, extent):
     """Largest thickness and speed in a closed pit of ``depth`` fed by a vent on its floor.
@@ -38,7 +60,7 @@ def _pit_bounds(grid, depth, rate, viscosity, vent_radius, extent):
         pytest.param(1.5, 800.0, id="full", marks=pytest.mark.slow),
     ],
 )
-def test_pit_fills_and_overflows(particle_spacing, duration, report):
+def test_pit_fills_and_overflows(particle_spacing, duration, integrator, report):
     """A 5 m3/s vent on the floor of a 2 m deep, 15 m radius paraboloid pit (capacity
     ``pi R^2 d / 2 = 707 m3``) erupts 2000 m3 in 400 s (CI): the pit fills and lava spills over
     the rim onto the plain.
@@ -53,6 +75,7 @@ def test_pit_fills_and_overflows(particle_spacing, duration, report):
     depth, radius, rate, mu = 2.0, 15.0, 5.0, 1.0e4
     sc = scene(
         duration=duration,
+        integrator=integrator,
         terrain={
             "kind": "bowl",
             "shape": [33, 33],
@@ -85,9 +108,10 @@ def test_pit_fills_and_overflows(particle_spacing, duration, report):
     assert beyond > 0.1 * s.emitted_volume
 
 
-def _lake(variable_smoothing, particle_spacing, duration, gradient_form="adjoint"):
+def _lake(variable_smoothing, particle_spacing, duration, gradient_form, integrator):
     return scene(
         duration=duration,
+        integrator=integrator,
         terrain={"kind": "bowl", "shape": [33, 33], "spacing": 2.5, "depth": 5.0, "radius": 30.0},
         lava={"viscosity": 1.0e5},
         vents=[
@@ -109,6 +133,7 @@ def _lake(variable_smoothing, particle_spacing, duration, gradient_form="adjoint
 
 LAKE_AT_REST_XFAIL = pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason=(
         "lake not at rest with the variable smoothing length and the seed's spiky gradient "
         "(gradient_form = 'spiky'): with l_i = eta sqrt(V_i/h_i) varying from the lake's middle to "
@@ -137,7 +162,9 @@ LAKE_AT_REST_XFAIL = pytest.mark.xfail(
         pytest.param(False, 1.5, 16000.0, "adjoint", id="fixed-l-full", marks=pytest.mark.slow),
     ],
 )
-def test_lake_at_rest(variable_smoothing, particle_spacing, duration, gradient_form, report):
+def test_lake_at_rest(
+    variable_smoothing, particle_spacing, duration, gradient_form, integrator, report
+):
     """A 5 m deep, 30 m radius paraboloid pit (capacity 7070 m3) takes 3000 m3 in 200 s from a vent
     on its floor, then the vent stops; the lake must come to rest.
 
@@ -165,7 +192,7 @@ def test_lake_at_rest(variable_smoothing, particle_spacing, duration, gradient_f
     push at 0.45 one was not (4.2e-3 U), hence the margin.
     The seed's spiky gradient with the variable smoothing length never comes to rest: the xfail.
     """
-    sc = _lake(variable_smoothing, particle_spacing, duration, gradient_form)
+    sc = _lake(variable_smoothing, particle_spacing, duration, gradient_form, integrator)
     h_max, bound = _pit_bounds(terrain_grid(sc), 5.0, 15.0, 1.0e5, 4.0, math.hypot(80.0, 80.0))
     # at rest the diffusive limit holds the step near 0.25 s (1.5 m, fixed l): 16 000 s is
     # about 66 000 steps

@@ -2,9 +2,11 @@
 
 import dataclasses
 import math
+import warnings
 
 import pytest
 from stability_invariants import (
+    VENT_PILE_UP,
     InviscidFromThickestColumn,
     physical_speed_bound,
     raster_relief,
@@ -22,9 +24,28 @@ RADIUS = 5.0  # m
 MU = 1.0e4  # Pa s, the scenario default
 
 
-def _vent(particle_spacing, duration, effects, seed=1):
+#: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
+INTEGRATOR_XFAIL = {
+    ("test_high_effusion_rate_from_a_small_vent[lubrication-ci]", "implicit"): (
+        "no lubrication advisory: none of the lava above a reduced Reynolds number of 1 (the "
+        "largest 0.085; the advisory needs 5 % of the lava above 1, Euler measures 55 %): the "
+        "implicit step judges the law's range on the grid's velocity at the step's end "
+        "(SPHSolver._implicit_grid), and its two steps over the 10 s (the second from t = 0.09 s "
+        "to the end) leave only the relaxed end state to judge"
+    ),
+    ("test_high_effusion_rate_from_a_small_vent[lubrication-ci-seed2]", "implicit"): (
+        "thickness 14.4 m at t = 10 s (step 2) against the bound 11.6 m: " + VENT_PILE_UP
+    ),
+    ("test_high_effusion_rate_from_a_small_vent[lubrication-ci-seed6]", "implicit"): (
+        "thickness 12.0 m at t = 10 s (step 2) against the bound 11.6 m: " + VENT_PILE_UP
+    ),
+}
+
+
+def _vent(particle_spacing, duration, effects, seed, integrator):
     sc = scene(
         duration=duration,
+        integrator=integrator,
         terrain={
             "kind": "plane",
             "shape": [41, 41],
@@ -57,7 +78,9 @@ def _vent(particle_spacing, duration, effects, seed=1):
         pytest.param(("viscous", "inertia"), id="inertia"),
     ],
 )
-def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duration, seed, report):
+def test_high_effusion_rate_from_a_small_vent(
+    effects, particle_spacing, duration, seed, integrator, report
+):
     """1000 m3/s (a large fissure eruption's rate) through a 5 m radius vent on a 2 degree plane;
     particles of ``s^2 h_ref`` (``h_ref = (3 mu Q / rho g)^(1/4) = 5.9 m``) are emitted every few
     hundredths of a second into a disc that holds about five of them (CI, 4 m particles).
@@ -84,7 +107,7 @@ def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duratio
 
     Case check: the vent's volume is all there: emitted = Q t to within one particle.
     """
-    sc = _vent(particle_spacing, duration, effects, seed)
+    sc = _vent(particle_spacing, duration, effects, seed, integrator)
     grid = terrain_grid(sc)
     low, high = raster_relief(grid)
     slope = steepest_slope(grid)
@@ -94,14 +117,20 @@ def test_high_effusion_rate_from_a_small_vent(effects, particle_spacing, duratio
         ds, watch = run_case(sc, speed_bound=bound, why="(inviscid)")
         assert "lubrication_advisory" not in ds.attrs
     else:
-        with pytest.warns(LavaHazardWarning, match="add 'inertia' to \\[physics\\] effects"):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", LavaHazardWarning)
             ds, watch = run_case(
                 sc,
                 speed_bound=physical_speed_bound(h_max, MU, high - low),
                 thickness_bound=h_max,
                 why="(inviscid)",
             )
-        assert ds.attrs["inertial_volume_share"] > 0.05
+        advised = [w for w in caught if "add 'inertia' to [physics] effects" in str(w.message)]
+        share = ds.attrs["inertial_volume_share"]
+        assert advised and share > 0.05, (
+            f"no lubrication advisory: {share:.1%} of the lava above a reduced Reynolds number "
+            f"of 1 (max {ds.attrs['max_reduced_reynolds']:.3g}); warnings {caught}"
+        )
     s = watch.solver
     report(
         f"{watch.summary()}; {s.n} particles, emitted {s.emitted_volume:.0f} m3; reduced "

@@ -10,10 +10,11 @@ cases 4 and 5.
 import math
 
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 from stability_invariants import (
     DENSITY,
+    VENT_PILE_UP,
     StepWatch,
     lubrication_speed,
     physical_speed_bound,
@@ -73,7 +74,7 @@ def terrains(draw):
 
 
 @st.composite
-def scenes(draw):
+def scenes(draw, integrator):
     """A scenario, its thickness bound and its speed bound (see :func:`_bounds`)."""
     terrain, pit = draw(terrains())
     spacing = terrain["spacing"]
@@ -94,6 +95,7 @@ def scenes(draw):
         assume(math.hypot(vent["x2"] - vent["x"], vent["y2"] - vent["y"]) > 1.0)
     sc = scene(
         duration=1.0e6,
+        integrator=integrator,
         terrain=terrain,
         lava={"viscosity": viscosity},
         vents=[vent],
@@ -123,17 +125,29 @@ def _check(sc, h_max, speed, n_steps):
     assert solver.emitted_volume > 0.0
 
 
+#: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
+INTEGRATOR_XFAIL = {
+    ("test_random_scenes_keep_the_invariants", "implicit"): (
+        "the first failing scene (of the fixed 12, reported unshrunk): thickness 9.8 m at "
+        "t = 156 288 s (step 2) against its bound 5.3 m (the shrunk scene: 7.6 m at t = 3553 s, "
+        "step 2, against 1.84 m): " + VENT_PILE_UP
+    ),
+}
+
+
 @pytest.mark.timeout(600)
 @settings(
     max_examples=12,
     deadline=None,
     derandomize=True,
+    # a failing scene is reported as drawn: shrinking it costs minutes (the slow test shrinks)
+    phases=(Phase.explicit, Phase.reuse, Phase.generate),
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
-@given(scenes())
-def test_random_scenes_keep_the_invariants(case):
+@given(data=st.data())
+def test_random_scenes_keep_the_invariants(integrator, data):
     """12 scenes (fixed by ``derandomize``, so CI sees the same ones), 150 steps each."""
-    _check(*case, n_steps=150)
+    _check(*data.draw(scenes(integrator)), n_steps=150)
 
 
 @pytest.mark.slow
@@ -143,7 +157,7 @@ def test_random_scenes_keep_the_invariants(case):
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
-@given(scenes())
-def test_random_scenes_keep_the_invariants_long(case):
+@given(data=st.data())
+def test_random_scenes_keep_the_invariants_long(integrator, data):
     """80 fresh scenes, 600 steps each."""
-    _check(*case, n_steps=600)
+    _check(*data.draw(scenes(integrator)), n_steps=600)

@@ -17,10 +17,26 @@ import lavahazard as lh
 H0, MU = 2.0, 1.0e4  # m, Pa s
 BOX = {"shape": "box", "x_min": 40.0, "x_max": 60.0, "y_min": 40.0, "y_max": 60.0, "thickness": H0}
 
+#: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
+INTEGRATOR_XFAIL = {
+    ("test_steps_respect_their_limits_and_are_counted", "implicit"): (
+        "the implicit steps are chosen by its accuracy controller, not by the explicit limits "
+        "these counters count: 0 diffusive, 0 advective and 1 capped of 9 steps (its own "
+        "counters are the extra implicit_steps and dt_over_explicit)"
+    ),
+    ("test_step_collapse_stops_with_where_and_why[implied-floor]", "implicit"): (
+        "no collapse: the implied floor, 1e-6 C_diff l0^2 / D(h_ref) = 3.1 s, is a floor for the "
+        "explicit limit; the implicit steps are accurate above it (9 steps for the 600 s), so "
+        "the case's premise, a floor above what the scene needs, does not hold for this "
+        "integrator"
+    ),
+}
 
-def _spreading(duration=600.0, **numerics):
+
+def _spreading(integrator, duration=600.0, **numerics):
     return scene(
         duration=duration,
+        integrator=integrator,
         terrain={"kind": "flat", "shape": [21, 21], "spacing": 5.0},
         lava={"viscosity": MU},
         initial=BOX,
@@ -29,7 +45,7 @@ def _spreading(duration=600.0, **numerics):
 
 
 @pytest.mark.timeout(600)
-def test_steps_respect_their_limits_and_are_counted(report):
+def test_steps_respect_their_limits_and_are_counted(integrator, report):
     """A 2 m thick body spreading on flat ground for 600 s: every step is no longer than its
     diffusive and advective limits (the watch, every step), the counters account for every step
     (diffusive + advective + capped = steps), and, as for any lava flow (``docs/physics.md``),
@@ -40,7 +56,9 @@ def test_steps_respect_their_limits_and_are_counted(report):
     Measured: 0.61 m/s, 2.03 m; 63 of 64 steps diffusion-limited, the last one capped.
     """
     ds, watch = run_case(
-        _spreading(), speed_bound=lubrication_speed(1.25 * H0, 1.0, MU), thickness_bound=1.25 * H0
+        _spreading(integrator),
+        speed_bound=lubrication_speed(1.25 * H0, 1.0, MU),
+        thickness_bound=1.25 * H0,
     )
     c = watch.solver.counters
     report(
@@ -63,17 +81,26 @@ def test_steps_respect_their_limits_and_are_counted(report):
         pytest.param({"particle_thickness": 0.01}, id="implied-floor"),
     ],
 )
-def test_step_collapse_stops_with_where_and_why(numerics):
+def test_step_collapse_stops_with_where_and_why(numerics, integrator):
     """A floor above what the scene needs: the run stops at its first step with a SolverError
     naming the time, the limit that collapsed, the particle's position (inside the body), its
-    thickness and speed, and what to change."""
-    sc = _spreading(**numerics)
-    with pytest.raises(lh.SolverError) as info:
+    thickness and speed, and what to change. For the implicit integrator the limit is its
+    accuracy controller's: the message names the time, the floor and the step's local error
+    (a property of the whole lava, not of one particle)."""
+    sc = _spreading(integrator, **numerics)
+    try:
         lh.simulate(sc)
-    message = str(info.value)
+    except lh.SolverError as exc:
+        message = str(exc)
+    else:
+        raise AssertionError("the run finished: no SolverError for the floor")
     assert "time step collapsed" in message
     assert re.search(r"floor \d\.\d+e[+-]\d+ s", message)
     assert re.search(r"at t = 0 s", message)
+    assert "min_dt" in message
+    if integrator == "implicit":
+        assert re.search(r"local error of [\d.e+-]+ of the volume, above the bound", message)
+        return
     assert "diffusive limit" in message
     where = re.search(
         r"particle \((-?[\d.]+), (-?[\d.]+)\) m with thickness ([\d.e+-]+) m", message
@@ -83,4 +110,3 @@ def test_step_collapse_stops_with_where_and_why(numerics):
     assert BOX["x_min"] <= x <= BOX["x_max"] and BOX["y_min"] <= y <= BOX["y_max"]
     assert 0.0 < h <= 1.25 * H0
     assert re.search(r"speed [\d.e+-]+ m/s", message)
-    assert "min_dt" in message
