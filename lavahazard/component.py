@@ -33,8 +33,10 @@ Optional fields
     ``lava__temperature`` exists only with the ``cooling`` effect (NaN where there is no
     lava), ``lava__deposit_thickness`` only with ``solidification``.
 Recording
-    The node thickness is sampled after every internal step, so the arrival time is late
-    by at most one internal step, as in :func:`lavahazard.simulate`.
+    The node thickness is sampled as :func:`lavahazard.simulate` samples it: whenever the
+    fastest particle may have travelled ``record_travel`` raster spacings since the last
+    sample (half of one by default; 0 for every internal step), and at the end of each
+    ``run_one_step``, so the arrival time is late by at most the gap between two samples.
 """
 
 from __future__ import annotations
@@ -149,6 +151,10 @@ class LavaFlowSPH(Component):
         ``"crust"``.
     thickness_threshold : float, optional
         Thickness (m) at which a node counts as reached (``lava__arrival_time``).
+    record_travel : float, optional
+        Raster spacings the fastest particle may travel between two updates of the recorded
+        fields within :meth:`run_one_step` (0: after every internal step); they are always
+        updated at its end. As ``simulate`` records them.
     seed : int, optional
         Seed of the placement of new particles in the vents (runs are reproducible).
     particle_spacing : float, optional
@@ -293,6 +299,7 @@ class LavaFlowSPH(Component):
         crust_cover=0.9,
         crust_cover_decay=0.16,
         thickness_threshold=0.1,
+        record_travel=0.5,
         seed=0,
         particle_spacing=None,
         particle_thickness=None,
@@ -344,6 +351,7 @@ class LavaFlowSPH(Component):
             )
         self._lava = LavaProperties(**lava)
         self._threshold = self._check("output", "thickness_threshold", thickness_threshold)
+        self._travel = self._check("output", "record_travel", record_travel) * grid.dx
         if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
             raise ScenarioError(f"{self._name}: seed must be an integer >= 0, got {seed!r}")
         self._seed = int(seed)
@@ -465,6 +473,7 @@ class LavaFlowSPH(Component):
             effects=solver.effects.names,
             **lava_kw,
             thickness_threshold=scenario.output.thickness_threshold,
+            record_travel=scenario.output.record_travel,
             seed=scenario.run.seed,
             particle_spacing=nm.particle_spacing,
             particle_thickness=nm.particle_thickness,
@@ -673,8 +682,9 @@ class LavaFlowSPH(Component):
         return True
 
     def _record(self):
-        """Sample the particles at the nodes (every internal step)."""
+        """Sample the particles at the nodes (and restart the solver's travel count)."""
         self._recorder.record(self._solver.t, self._solver)
+        self._solver.travelled = 0.0
 
     def _publish(self):
         """Copy the recorded fields into the grid; add newly solidified lava to the topography."""
@@ -699,7 +709,8 @@ class LavaFlowSPH(Component):
         The topography is re-read first (another component may have changed it). The
         internal steps are adaptive (advective, diffusive and emission limits); the last
         one lands exactly at ``current_time + dt``. ``lava__thickness`` holds the
-        thickness at the end; ``lava__arrival_time`` is updated after every internal step.
+        thickness at the end; ``lava__arrival_time`` is updated as the lava moves
+        (``record_travel``) and at the end.
 
         Parameters
         ----------
@@ -722,12 +733,20 @@ class LavaFlowSPH(Component):
             self._build_solver()
         s = self._solver
         if s is not None and dt > 0.0:
+            from .simulation import CHUNK_STEPS
+
             eps = 1e-9 * max(stop, 1.0)
+            travel = self._travel if self._travel > 0.0 else math.inf
             while s.t < stop - eps:
-                s.step(stop - s.t)
-                if s.t >= stop - eps:
+                s.advance(
+                    stop, tol=eps, max_steps=CHUNK_STEPS if self._travel > 0.0 else 1,
+                    max_travel=travel,
+                )  # fmt: skip
+                at_end = s.t >= stop - eps
+                if at_end:
                     s.t = stop  # land exactly on the end of the call
-                self._record()
+                if at_end or s.travelled >= travel:
+                    self._record()
                 if s.stopped():
                     break
             s.t = stop

@@ -250,12 +250,6 @@ GRID_EDGE_FRACTION = 1e-6
 GRID_SUPPLY_POINTS = 256
 GRID_SUPPLY_SEED = 0
 GRID_NEWTON_ACCEPT = 1.0e3  # a stage is converged at this many times solver_tolerance
-#: The cells where a grid step's new lava is placed (:meth:`SPHSolver._follow_supply`): those
-#: whose end height is more than this share new lava, connected to the vent point. Measured on
-#: the constant-flux case (volume within 10 m of the vent against explicit Euler's, 4 m
-#: particles, 1800 s): every cell with new lava 386 against 630 m3 (the transport's small
-#: surpluses all over the flow took the vent's share), a quarter 536, a half 656.
-NEW_LAVA_SHARE = 0.5
 
 _BASE_FIELDS = ("x", "y", "volume", "thickness", "smoothing", "ux", "uy")
 
@@ -748,10 +742,7 @@ class SPHSolver:
         # the window for the next step: wide enough for this step's moves, twice over
         reach = float(np.max(np.hypot(dxp, dyp), initial=0.0)) / cell
         self._grid_margin = max(GRID_MIN_MARGIN, int(math.ceil(2.0 * reach)) + 2)
-        # what the particles hold at the step's end, before any of them freezes: the new lava is
-        # what the solve's end heights hold beyond it (see _follow_supply)
-        held = deposit_kernel(new_x, new_y, rad, self.volume / cell**2, *args, np.zeros(shape))
-        self._grid_last = (op, res.moved, h_start, h_end, held, float(np.median(rad)))
+        self._grid_last = (op, res.moved, h_start, h_end, float(np.median(rad)))
         # second-order local error ~ dt^2: next step from how close this one came to the bound
         self._dt_next = max(
             dt * min(max(0.9 / math.sqrt(max(ratio, 1e-12)), 0.2), GRID_MAX_GROWTH), explicit
@@ -1215,59 +1206,19 @@ class SPHSolver:
         )
 
     def _follow_supply(self, x, y, grid_last):
-        """Place the particles emitted during a grid implicit step where the supply went.
+        """Move particles emitted during a grid implicit step as the supply they carry moved.
 
-        The step's solve took the lava erupted during it from the vents into the cells around
-        them; the lava the particles already held moved along the faces' volumes
-        (:func:`lavahazard.lubrication_grid.transport`). What the step's end heights hold
-        beyond the moved particles' deposit is the new lava: the new particles are drawn from
-        that deficit, within the connected patch of cells around the vent point each was drawn
-        at whose end height is more than :data:`NEW_LAVA_SHARE` new lava (stratified over the
-        patch's cumulative deficit, uniform within a cell), so that the particles and the grid
-        agree where the supply spread. (Moved from the vent by the
-        step's displacement there instead, they stay on it: the flow diverges from a vent, and
-        a kernel-averaged displacement at its centre is close to zero, so a long step left a
-        step's eruption piled on the vent.) A particle whose vent point has no deficit left
-        around it (the moved lava already covers the supply) moves by a uniform random
-        fraction of the step's displacement at its point, as lava erupted at a time uniform in
-        the step. ``grid_last`` is what the step's solve left: the operator, the faces'
-        volumes, the start and end heights, the moved particles' deposit (m, before any froze)
-        and the median kernel radius (m).
+        Lava erupted at a time uniform in the step travelled for the rest of it: each new
+        particle moves by a uniform random fraction of the step's displacement at its vent point.
+        ``grid_last`` is what the step's solve left: the operator, the faces' volumes, the start
+        and end heights and the median kernel radius (m).
         """
-        from scipy import ndimage
-
         from .lubrication_grid import transport
 
-        op, moved, h_start, h_end, held, rad = grid_last
-        g = op.grid
-        shape = op.shape
-        cell = g.dx
-        deficit = h_end.reshape(shape) - held
-        deficit[op.sink.reshape(shape)] = 0.0
-        patches, _ = ndimage.label(deficit > NEW_LAVA_SHARE * h_end.reshape(shape))
-        i = np.clip(np.floor((x - g.x0) / cell).astype(np.intp), 0, shape[1] - 1)
-        j = np.clip(np.floor((y - g.y0) / cell).astype(np.intp), 0, shape[0] - 1)
-        label = patches[j, i]
-        out_x, out_y = x.copy(), y.copy()
-        rng = self.emitter.rng
-        for lab in np.unique(label[label > 0]):
-            mine = np.flatnonzero(label == lab)
-            cells = np.flatnonzero(patches.ravel() == lab)
-            cum = np.cumsum(deficit.ravel()[cells])
-            u = (np.arange(mine.size) + rng.random(mine.size)) / mine.size * cum[-1]
-            pick = cells[np.minimum(np.searchsorted(cum, u), cells.size - 1)]
-            r, c = np.divmod(pick, shape[1])
-            out_x[mine] = g.x0 + (c + rng.random(mine.size)) * cell
-            out_y[mine] = g.y0 + (r + rng.random(mine.size)) * cell
-        rest = np.flatnonzero(label == 0)
-        if rest.size:
-            to_x, to_y = transport(
-                op, x[rest], y[rest], np.full(rest.size, rad), moved, h_start, h_end
-            )
-            f = rng.random(rest.size)
-            out_x[rest] = x[rest] + f * (to_x - x[rest])
-            out_y[rest] = y[rest] + f * (to_y - y[rest])
-        return out_x, out_y
+        op, moved, h_start, h_end, rad = grid_last
+        to_x, to_y = transport(op, x, y, np.full(x.size, rad), moved, h_start, h_end)
+        f = self.emitter.rng.random(x.size)
+        return x + f * (to_x - x), y + f * (to_y - y)
 
     def stop_reason(self) -> str | None:
         """Why the run can end early, or None.
