@@ -132,7 +132,7 @@ def test_huppert_cases_keep_their_volume_on_the_raster(path, tmp_path):
 
 
 def test_cliff_keeps_its_volume_on_the_raster(tmp_path):
-    sc = test_cliff._cliff(5.0, [21, 41], 2.5, 900.0).with_overrides(
+    sc = test_cliff._cliff(5.0, [21, 41], 2.5, 900.0, "euler").with_overrides(
         ["run.output_times=[150, 300, 450, 600, 750, 900]"]
     )
     _check_within(lh.simulate(sc), tmp_path)
@@ -147,7 +147,7 @@ def test_nodata_sea_keeps_its_volume_on_the_raster(effects, tmp_path):
     over = ["run.output_times=[150, 300, 450, 600, 750, 900]"]
     if effects:
         over += [f"physics.effects={effects}", "lava.solidus_temperature=1400"]
-    ds = lh.simulate(coast._coast_scene(dem, 3.5, 900.0).with_overrides(over))
+    ds = lh.simulate(coast._coast_scene(dem, 3.5, 900.0, "euler").with_overrides(over))
     _check_within(ds, tmp_path)
     if effects:
         assert ds["solidified_volume"].values[-1] > 0.1 * ds.attrs["emitted_volume_m3"]
@@ -229,7 +229,7 @@ def test_a_deposit_cut_by_the_nodata_sea_shows_in_the_budget(tmp_path):
     reach sea nodes, where the output holds no deposit; from 400 s on the maps miss more than
     twice the tolerance."""
     dem = coast._coast_dem(tmp_path / "coast.asc")
-    sc = coast._coast_scene(dem, 2.5, 600.0).with_overrides(
+    sc = coast._coast_scene(dem, 2.5, 600.0, "euler").with_overrides(
         ["run.output_times=[100, 300, 400, 600]", "physics.effects=['cooling','solidification']",
          "lava.solidus_temperature=1415", "vents.0.y=55", "vents.0.x=30"]
     )  # fmt: skip
