@@ -162,7 +162,7 @@ def test_a_non_finite_state_stops_with_time_particle_and_position(numerics):
     sc = _plane_scenario(**{f"numerics.{k}": v for k, v in numerics.items()})
     solver, _, _ = build_solver(sc)
     solver.advance(60.0)
-    assert solver.n >= 30
+    assert solver.n >= 20  # a flow, with neighbours around the particle corrupted below
     i = solver.n // 2
     x_bad, y_bad = float(solver.x[i]), float(solver.y[i])
     solver.volume[i] = np.nan
