@@ -745,9 +745,10 @@ class LavaFlowSPH(Component):
                 at_end = s.t >= stop - eps
                 if at_end:
                     s.t = stop  # land exactly on the end of the call
-                if at_end or s.travelled >= travel:
+                stopped = s.stopped()
+                if at_end or stopped or self._travel <= 0.0 or s.travelled >= travel:
                     self._record()
-                if s.stopped():
+                if stopped:
                     break
             s.t = stop
             self._publish()

@@ -239,6 +239,15 @@ def test_one_step_is_simulate(reference):
     assert comp.emitted_volume == pytest.approx(reference.attrs["emitted_volume_m3"], rel=1e-15)
 
 
+def test_recording_every_step_is_simulate_recording_every_step():
+    """With record_travel = 0 both sample after every internal step: the same arrival times."""
+    grid, comp = _plane_component(record_travel=0.0)
+    comp.run_one_step(300.0)
+    every = lh.simulate(_plane_scenario(300.0).with_overrides(["output.record_travel=0"]))
+    assert comp._recorder.n_records == every.attrs["n_records"]
+    np.testing.assert_array_equal(_as_raster(grid, "lava__arrival_time"), every.arrival_time)
+
+
 def test_from_scenario_is_simulate(reference):
     comp = LavaFlowSPH.from_scenario(_plane_scenario(300.0))
     comp.run_one_step(300.0)
