@@ -51,7 +51,7 @@ from landlab import Component, RasterModelGrid
 from .effects import Effects
 from .errors import ScenarioError, TerrainError
 from .fields import LANDLAB_FIELDS
-from .recording import GridRecorder
+from .recording import GridRecorder, advance_between_records
 from .solver import LavaProperties, Numerics, SPHSolver, default_min_separation
 from .sph.terrain_sampling import terrain_gradient
 from .terrain import terrain_arrays
@@ -733,20 +733,14 @@ class LavaFlowSPH(Component):
             self._build_solver()
         s = self._solver
         if s is not None and dt > 0.0:
-            from .simulation import CHUNK_STEPS
-
             eps = 1e-9 * max(stop, 1.0)
-            travel = self._travel if self._travel > 0.0 else math.inf
             while s.t < stop - eps:
-                s.advance(
-                    stop, tol=eps, max_steps=CHUNK_STEPS if self._travel > 0.0 else 1,
-                    max_travel=travel,
-                )  # fmt: skip
+                due = advance_between_records(s, stop, self._travel, tol=eps)
                 at_end = s.t >= stop - eps
                 if at_end:
                     s.t = stop  # land exactly on the end of the call
                 stopped = s.stopped()
-                if at_end or stopped or self._travel <= 0.0 or s.travelled >= travel:
+                if due or at_end or stopped:
                     self._record()
                 if stopped:
                     break

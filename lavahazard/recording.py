@@ -20,7 +20,26 @@ import numpy as np
 from ._jit import threads_for
 from .sph.interpolation import thickness_at_nodes
 
-__all__ = ["GridRecorder"]
+__all__ = ["GridRecorder", "advance_between_records"]
+
+#: Steps the solver takes in one call between records, at most: the progress bar and a
+#: Ctrl-C are served between calls (a few tenths of a second of compiled steps).
+CHUNK_STEPS = 2000
+
+
+def advance_between_records(solver, t_end, travel, *, tol=0.0, min_cap=0.0):
+    """Advance ``solver`` towards ``t_end`` (s) until a record is due; return whether it is.
+
+    A record is due once a particle may have moved ``travel`` (m) since the last one
+    (``solver.travelled``, which the caller resets when it records); with ``travel = 0``
+    after every step; with ``travel = inf`` never (a caller that records on time). ``tol``
+    and ``min_cap`` are :meth:`lavahazard.solver.SPHSolver.advance`'s.
+    """
+    if travel > 0.0:
+        solver.advance(t_end, tol=tol, min_cap=min_cap, max_steps=CHUNK_STEPS, max_travel=travel)
+        return solver.travelled >= travel
+    solver.advance(t_end, tol=tol, min_cap=min_cap, max_steps=1)
+    return True
 
 
 class GridRecorder:

@@ -26,7 +26,7 @@ from .errors import LavaHazardWarning, OutputError, ScenarioError, SolverError, 
 from .fields import variable_attrs
 from .maps import build_dataset
 from .progress import progress_meter
-from .recording import GridRecorder
+from .recording import GridRecorder, advance_between_records
 from .run_checkpoint import (
     CHECKPOINT_EVERY_S,
     LoopPosition,
@@ -39,10 +39,6 @@ from .terrain import load_terrain, terrain_arrays
 from .vents import Vent, lattice_in_box, lattice_in_cylinder
 
 __all__ = ["simulate", "build_solver", "check_finite_maps", "post_eruption_terrain"]
-
-#: Steps the solver takes in one call between records, at most: the progress bar and a
-#: Ctrl-C are served between calls (a few tenths of a second of compiled steps).
-CHUNK_STEPS = 2000
 
 
 def _vents(scenario):
@@ -469,7 +465,8 @@ def _run_loop(solver, recorders, stops, interval, bar, check_interrupt, travel=0
         first, last_record = 0, 0.0
     else:
         first, last_record = position.stop_index, position.last_record
-    by_travel = interval == 0.0 and travel > 0.0
+    # recorded as the lava moves, or on time only
+    record_travel = travel if interval == 0.0 else math.inf
     for i_stop in range(first, len(stops)):
         stop = stops[i_stop]
         tol_stop = 1e-9 * max(stop, 1.0)
@@ -478,19 +475,14 @@ def _run_loop(solver, recorders, stops, interval, bar, check_interrupt, travel=0
             t_end, tol, min_cap = stop, tol_stop, 0.0
             if interval > 0.0 and last_record + interval < stop:
                 t_end, tol, min_cap = last_record + interval, 1e-12 * stop, 1e-12 * stop
-            every_step = interval == 0.0 and not by_travel
-            solver.advance(
-                t_end, tol=tol, min_cap=min_cap, max_steps=1 if every_step else CHUNK_STEPS,
-                max_travel=travel if by_travel else math.inf,
-            )  # fmt: skip
+            due = advance_between_records(solver, t_end, record_travel, tol=tol, min_cap=min_cap)
             check_interrupt()
             at_stop = solver.t >= stop - tol_stop
             if at_stop:
                 solver.t = stop  # land exactly on the output time
             if (
-                every_step
+                due
                 or at_stop
-                or (by_travel and solver.travelled >= travel)
                 or (interval > 0.0 and solver.t >= last_record + interval - 1e-12 * stop)
             ):
                 record(solver.t)
