@@ -732,7 +732,10 @@ def face_fields(op, values):
     return fx, fy
 
 
-def transport(op, x, y, radius, flux_time_integral, h_start, h_end, max_move=0.5, floor=0.0):
+def transport(
+    op, x, y, radius, flux_time_integral, h_start, h_end, max_move=0.5, floor=0.0,
+    min_substep=None,
+):  # fmt: skip
     """Move points with the lava from ``h_start`` to ``h_end`` through the faces' volumes.
 
     The step's face volumes ``Phi = int f dt / dx`` (m2, per unit face length) take ``h_start``
@@ -753,7 +756,8 @@ def transport(op, x, y, radius, flux_time_integral, h_start, h_end, max_move=0.5
     In a cell the step drains completely ``h(s) = (1 - s) h_start`` and ``int v ds`` diverges
     logarithmically as ``s -> 1``; ``floor`` bounds ``h(s)`` below by that share of
     ``max(h_start, h_end)`` in the velocity (0: no bound). A midpoint whose move exceeds twice
-    ``max_move`` cells halves the sub-step.
+    ``max_move`` cells halves the sub-step, down to :data:`MIN_SUBSTEP` of the step, where the
+    move is bounded to that length instead (``min_substep`` overrides it).
 
     Returns the new positions ``(x, y)`` (m).
     """
@@ -762,7 +766,7 @@ def transport(op, x, y, radius, flux_time_integral, h_start, h_end, max_move=0.5
     g = op.grid
     return _moser_paths(
         x, y, radius, cell_x, cell_y, h_start.reshape(nr, nc), h_end.reshape(nr, nc),
-        g.x0, g.y0, g.dx, max_move, floor,
+        g.x0, g.y0, g.dx, max_move, floor, MIN_SUBSTEP if min_substep is None else min_substep,
     )  # fmt: skip
 
 
@@ -835,50 +839,66 @@ def _gather_ratio(x, y, radius, qx, qy, h, x0, y0, dx):
     return ux, uy
 
 
+#: The shortest sub-step of :func:`transport`'s path parameter ``s`` (which runs from 0 to 1 over
+#: the step). Where even this sub-step would carry a point more than ``2 max_move`` cells, its
+#: move is shortened to that: the point lags the map there. Such speeds occur where the step's
+#: face volumes circulate or converge far beyond the lava the cells hold (a pile draining on a
+#: steep bed within one Picard step), and a point there went round or back and forth for up to
+#: 10^5 sub-steps, 90 % of the transport's time on the crusted ten-day scene; with this bound no
+#: point takes more than about 1 / MIN_SUBSTEP sub-steps (``benchmarks/bench_transport.py``).
+MIN_SUBSTEP = 1.0 / 1024.0
+
+
 @nb.njit(**JIT)
 def _moser_velocity(xp, yp, rad, s, px, py, a, b, x0, y0, dx, floor):
     """Kernel gather of the cell velocities ``(px, py) / max((1 - s) a + s b, floor max(a, b))``."""
     n_rows, n_cols = a.shape
-    total = _kernel_total(xp, yp, rad, x0, y0, dx, n_rows, n_cols)
-    if total <= 0.0:
-        return 0.0, 0.0
     i0, i1, j0, j1 = _kernel_span(xp, yp, rad, x0, y0, dx, n_rows, n_cols)
     vx = 0.0
     vy = 0.0
+    total = 0.0
     for j in range(j0, j1 + 1):
         for i in range(i0, i1 + 1):
             w = _kernel_weight(xp, yp, rad, x0, y0, dx, i, j)
-            h = max((1.0 - s) * a[j, i] + s * b[j, i], floor * max(a[j, i], b[j, i]))
-            if w > 0.0 and h > 0.0:
-                vx += w * px[j, i] / h
-                vy += w * py[j, i] / h
+            total += w
+            if w > 0.0:
+                h = max((1.0 - s) * a[j, i] + s * b[j, i], floor * max(a[j, i], b[j, i]))
+                if h > 0.0:
+                    vx += w * px[j, i] / h
+                    vy += w * py[j, i] / h
+    if total <= 0.0:
+        return 0.0, 0.0
     return vx / total, vy / total
 
 
 @nb.njit(**JIT)
-def _moser_paths(x, y, radius, px, py, a, b, x0, y0, dx, max_move, floor):
+def _moser_paths(x, y, radius, px, py, a, b, x0, y0, dx, max_move, floor, min_ds):
     n = x.shape[0]
     out_x = x.copy()
     out_y = y.copy()
+    longest = 2.0 * max_move * dx
     for k in range(n):
         xp = x[k]
         yp = y[k]
         rad = radius[k]
         s = 0.0
-        for _ in range(100000):
-            if s >= 1.0:
-                break
+        while s < 1.0:
             vx, vy = _moser_velocity(xp, yp, rad, s, px, py, a, b, x0, y0, dx, floor)
             speed = math.sqrt(vx * vx + vy * vy)
             ds = 1.0 - s
             if speed * ds > max_move * dx:
-                ds = max_move * dx / speed
-            for _ in range(60):  # midpoint rule; a midpoint that jumps far halves the sub-step
+                ds = max(max_move * dx / speed, min(min_ds, ds))
+            while True:  # midpoint rule; a midpoint that jumps far halves the sub-step
                 mx, my = _moser_velocity(
                     xp + 0.5 * ds * vx, yp + 0.5 * ds * vy, rad, s + 0.5 * ds, px, py, a, b,
                     x0, y0, dx, floor,
                 )  # fmt: skip
-                if math.sqrt(mx * mx + my * my) * ds <= 2.0 * max_move * dx:
+                move = math.sqrt(mx * mx + my * my) * ds
+                if move <= longest:
+                    break
+                if 0.5 * ds < min_ds:  # the shortest sub-step: its move is bounded
+                    mx *= longest / move
+                    my *= longest / move
                     break
                 ds *= 0.5
             xp += ds * mx
