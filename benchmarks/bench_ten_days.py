@@ -1,7 +1,7 @@
 """The ten-day eruption (``scenarios/ten_day_eruption.toml``) with the implicit and the explicit integrator.
 
 Usage: ``python benchmarks/bench_ten_days.py [--days D] [--integrators euler,implicit]
-[--effects cooling,crust,...] [--baseline REV] [--json out.json]``. Prints, for each
+[--effects cooling,crust,...] [--set KEY=VALUE ...] [--baseline REV] [--json out.json]``. Prints, for each
 integrator, the wall time, the steps, the step sizes, the linear solves per step, the volume
 budget and the footprint (maximum thickness > 0.1 m): area, runout (farthest footprint node from
 the vent), largest thickness and the Jaccard index against the first integrator's footprint,
@@ -10,7 +10,8 @@ measured in the same run on the same machine. An integrator is ``euler``, ``heun
 ``D`` may be a list (``--days 0.5,2``): each integrator runs each duration. Each integrator first
 runs two hours of the scene, so the timed run is the first after compilation. ``--baseline
 REV`` runs the same measurement first on git revision ``REV`` (a temporary worktree, imported in
-a subprocess) and prints its rows beside these.
+a subprocess) and prints its rows beside these; ``--effects`` and ``--set`` apply to this
+revision's runs only (the baseline runs its own revision's scenario as shipped).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ def main(argv=None):
     p.add_argument("--days", default="10")
     p.add_argument("--effects", default=None, help="[physics] effects, comma-separated")
     p.add_argument("--integrators", default="implicit,euler")
+    p.add_argument("--set", action="append", default=[], help="scenario override KEY=VALUE")
     p.add_argument("--json", default=None)
     p.add_argument("--baseline", default=None, help="git revision measured first, in a worktree")
     p.add_argument("--no-warmup", action="store_true", help=argparse.SUPPRESS)
@@ -46,6 +48,8 @@ def main(argv=None):
     if a.effects:
         effects = ",".join(f'"{e}"' for e in a.effects.split(","))
         base = base.with_overrides([f"physics.effects=[{effects}]"])
+    if a.set:
+        base = base.with_overrides(a.set)
     rows = []
     reference = {}  # per duration: the first integrator's footprint
     for days in (float(d) for d in str(a.days).split(",")):

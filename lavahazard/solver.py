@@ -665,8 +665,8 @@ class SPHSolver:
             # a step's cooling sees the thickness at the step's end, where the solve leaves the
             # lava (the new level, as for the heights): a spreading lobe thins within a long
             # step, and its start's thickness cools it too slowly. Six hours of the ten-day
-            # scene with cooling and solidification, 10 m: the runout 580 m from the start's
-            # thickness, 400 m from the end's, explicit Euler's 370 m.
+            # scene with cooling and solidification, no latent heat, 10 m: the runout 580 m
+            # from the start's thickness, 400 m from the end's, explicit Euler's 370 m.
             self._cooling_thickness = he
         # the separation push, at the positions the particles reach, spaced by the grid's lava
         self._push = self._grid_push(new_x, new_y, he)

@@ -136,9 +136,10 @@ POND_C_DIFF, POND_ETA = 0.1, 2.0
 
 @pytest.mark.timeout(600)
 def test_a_ponding_crater_steps_at_its_own_diffusive_limit(report):
-    """Hot lava ponding in a crater, as in the shipped ten-day scene from day 4.5 on, with that
-    scene's lava, effects, particle spacing and integrator (explicit Euler) and every other
-    setting at its default: the step count stays within 1.5 times the pond's own diffusive limit.
+    """Hot lava ponding in a crater, as in the ten-day scene with the well-mixed heat model from
+    day 4.5 on, with that scene's lava, effects and particle spacing, explicit Euler (the
+    reference) and every other setting at its default: the step count stays within 1.5 times
+    the pond's own diffusive limit.
 
     A vent on the floor of a paraboloid crater (rim radius ``R`` 60 m, depth ``d`` 15 m) erupts
     ``q`` = 20 m3/s for 600 s. The pond, level, is ``h(t) = sqrt(2 d q t / (pi R^2))`` deep (the
@@ -148,8 +149,9 @@ def test_a_ponding_crater_steps_at_its_own_diffusive_limit(report):
     ``D = rho g h^3 / (3 mu)``, i.e. ``K / h^4`` with ``K = 3 C_diff eta^2 V mu / (rho g)``, so the
     pond needs ``N_ref = int h^4 / K dt = (2 d q / (pi R^2))^2 T^3 / (3 K)`` steps at the
     eruption viscosity (cooling only thickens the lava and lengthens the steps), with
-    ``C_diff = 0.1`` and ``eta = 2`` (:data:`POND_C_DIFF`, :data:`POND_ETA`). Measured: 0.90
-    ``N_ref`` with the defaults (29 908 steps); 0.85-1.06 with the spiky gradient, the push at
+    ``C_diff = 0.1`` and ``eta = 2`` (:data:`POND_C_DIFF`, :data:`POND_ETA`). Measured: 0.93
+    ``N_ref`` (30 848 steps) with the scene's crust and latent heat; with the well-mixed heat
+    model 0.90 (29 908 steps), and 0.85-1.06 with the spiky gradient, the push at
     0.45, 0.9 or none, without the well-balanced term or the gradient correction; 1.65 with
     ``c_diff = 0.05`` (54 769 steps). A default that makes this pond half as stiff again as its
     own physics fails here.
@@ -158,7 +160,7 @@ def test_a_ponding_crater_steps_at_its_own_diffusive_limit(report):
     duration = 600.0
     sc = scene(
         duration=duration,
-        integrator=shipped["numerics"]["integrator"],
+        integrator="euler",  # the guard is on the explicit step, the reference
         terrain={"kind": "bowl", "shape": [25, 25], "spacing": 10.0, "depth": CRATER_DEPTH,
                  "radius": CRATER_RADIUS},
         lava=shipped["lava"],

@@ -136,13 +136,14 @@ def _cooling_runout(integrator, step="newton"):
 
 @pytest.mark.parametrize("step", STEPS)
 def test_grid_implicit_cooling_lava_runs_as_far_as_explicit(step):
-    """Six hours of the ten-day scene with cooling and solidification (constant viscosity),
-    10 m particles: the flow's runout down the cone within 15 % of explicit Euler's (the
-    reference: steps of a second or less resolve the cooling as the lava thins).
+    """Six hours of the ten-day scene with well-mixed cooling and solidification (constant
+    viscosity, the scene's latent heat), 10 m particles: the flow's runout down the cone within
+    15 % of explicit Euler's (the reference: steps of a second or less resolve the cooling as the
+    lava thins).
 
-    Measured: explicit 370 m, implicit 400 m. Each implicit step cools the particles at the
-    thickness of its end: at the thickness of its start, a lobe thinning within steps of minutes
-    cools too slowly and runs 580 m."""
+    Measured: explicit 660 m, Newton 640 m, Picard 590 m. Each implicit step cools the particles
+    at the thickness of its end: at the thickness of its start, a lobe thinning within steps of
+    minutes cools too slowly (without the latent heat: 580 m against explicit Euler's 370 m)."""
     assert _cooling_runout("implicit", step) == pytest.approx(_cooling_runout("euler"), rel=0.15)
 
 
