@@ -50,7 +50,7 @@ def draw(path, out, horizon=None, extent=None, time_unit="h"):
     pmax = float(np.nanmax(p.values)) if np.isfinite(p.values).any() else 1.0
     panels = [
         (p, f"inundation probability ({members} members)", "magma_r", "probability", None),
-        (arr, f"probability of arrival within {horizons[k] / scale:g} {unit}", "magma_r",
+        (arr, f"probability of arrival within {_amount(horizons[k] / scale, unit)}", "magma_r",
          "probability", None),
         (median, "median arrival time, among members that arrived", "viridis",
          f"{unit} after onset", None),
@@ -86,6 +86,11 @@ def main(argv=None):
     a = ap.parse_args(argv)
     extent = [float(v) for v in a.extent.split(",")] if a.extent else None
     draw(a.hazard, a.out, a.horizon, extent, a.time_unit)
+
+
+def _amount(value, unit):
+    """``value`` with its unit, singular for one (``1 day``, ``6 hours``)."""
+    return f"{value:g} {unit[:-1] if value == 1 else unit}"
 
 
 if __name__ == "__main__":

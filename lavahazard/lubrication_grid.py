@@ -757,7 +757,8 @@ def transport(
     logarithmically as ``s -> 1``; ``floor`` bounds ``h(s)`` below by that share of
     ``max(h_start, h_end)`` in the velocity (0: no bound). A midpoint whose move exceeds twice
     ``max_move`` cells halves the sub-step, down to :data:`MIN_SUBSTEP` of the step, where the
-    move is bounded to that length instead (``min_substep`` overrides it).
+    move is bounded to that length instead (``min_substep`` overrides it; 0 halves the sub-step
+    up to 60 times and moves a point at most :data:`MAX_SUBSTEPS` sub-steps).
 
     Returns the new positions ``(x, y)`` (m).
     """
@@ -847,6 +848,8 @@ def _gather_ratio(x, y, radius, qx, qy, h, x0, y0, dx):
 #: 10^5 sub-steps, 90 % of the transport's time on the crusted ten-day scene; with this bound no
 #: point takes more than about 1 / MIN_SUBSTEP sub-steps (``benchmarks/bench_transport.py``).
 MIN_SUBSTEP = 1.0 / 1024.0
+#: The most sub-steps of one point in :func:`transport`; a point that reaches it stays where it is.
+MAX_SUBSTEPS = 100000
 
 
 @nb.njit(**JIT)
@@ -882,13 +885,15 @@ def _moser_paths(x, y, radius, px, py, a, b, x0, y0, dx, max_move, floor, min_ds
         yp = y[k]
         rad = radius[k]
         s = 0.0
-        while s < 1.0:
+        for _ in range(MAX_SUBSTEPS):
+            if s >= 1.0:
+                break
             vx, vy = _moser_velocity(xp, yp, rad, s, px, py, a, b, x0, y0, dx, floor)
             speed = math.sqrt(vx * vx + vy * vy)
             ds = 1.0 - s
             if speed * ds > max_move * dx:
                 ds = max(max_move * dx / speed, min(min_ds, ds))
-            while True:  # midpoint rule; a midpoint that jumps far halves the sub-step
+            for _ in range(60):  # midpoint rule; a midpoint that jumps far halves the sub-step
                 mx, my = _moser_velocity(
                     xp + 0.5 * ds * vx, yp + 0.5 * ds * vy, rad, s + 0.5 * ds, px, py, a, b,
                     x0, y0, dx, floor,

@@ -155,11 +155,10 @@ GRID_EDGE_FRACTION = 1e-6
 GRID_SUPPLY_POINTS = 256
 GRID_SUPPLY_SEED = 0
 GRID_NEWTON_ACCEPT = 1.0e3  # a stage is converged at this many times solver_tolerance
-# Share of a cell's larger height below which the grid step's transport does not let the
-# height fall in the map's velocity (lavahazard.lubrication_grid.transport): a cell the step
-# drains almost completely (the Picard step's frozen velocities) or fills from dry (the vent's
-# cells in an empty scene) has a speed that diverges at one end of the map. Without it the
-# Newton step's constant-flux front at 4 m ran +19 % at 600 s (benchmarks/implicit_huppert.py).
+# Share of a cell's larger height below which the Picard step's transport does not let the
+# height fall in the map's velocity (lavahazard.lubrication_grid.transport): with velocities
+# frozen over a long step a cell can drain almost completely, and the speed of a point in an
+# emptied cell diverges.
 GRID_DRAINED_FLOOR = 0.1
 
 _BASE_FIELDS = ("x", "y", "volume", "thickness", "smoothing", "ux", "uy")
@@ -650,8 +649,16 @@ class SPHSolver:
             # scene), and the second-order rule, 0.9 / sqrt(ratio), took up to three tries
             dt = max(dt * min(max(0.9 / ratio, 0.1), 0.9), min(floor, dt))
         h_start, h_end = h0.ravel(), res.h_end.ravel()
-        floor = GRID_DRAINED_FLOOR
-        new_x, new_y = transport(op, self.x, self.y, rad, res.moved, h_start, h_end, floor=floor)
+        # the Picard step's frozen velocities can drain a cell almost completely, where the
+        # map's speed diverges: its transport bounds the height and the sub-steps. The Newton
+        # step's does neither: bounding them put its 4 m constant-flux front within 0.1 % of
+        # Huppert's (+19 % at 600 s without), but spiked the recorded maximum thickness by 13 %
+        # (tests/test_recording.py) and piled its new particles on the nodata-hole case's vent.
+        floor, min_substep = (GRID_DRAINED_FLOOR, None) if picard else (0.0, 0.0)
+        new_x, new_y = transport(
+            op, self.x, self.y, rad, res.moved, h_start, h_end, floor=floor,
+            min_substep=min_substep,
+        )  # fmt: skip
         # the lubrication law's range is judged on the grid's velocity at the step's end, where
         # the solve leaves the lava: the particles' SPH velocity after a long step reflects their
         # disorder, and the grid's at the step's start sees the lava just erupted as a spike on
@@ -677,10 +684,10 @@ class SPHSolver:
         # the new particles follow the supply with the median kernel (Newton) or one cell's
         # (Picard): a kernel over the vent averages a flow diverging from it to nothing, and
         # the step's eruption stays on the vent. Constant flux, 10 m3/s, 4 m, 1800 s, lava within
-        # 10 m of the vent: explicit Euler 630.2 m3, Picard 637.1 m3, Newton 620.1 m3 (the case
+        # 10 m of the vent: explicit Euler 630.2 m3, Picard 637.1 m3, Newton 630.3 m3 (the case
         # of tests/validation/test_implicit.py).
         follow = cell if picard else float(np.median(rad))
-        self._grid_last = (op, res.moved, h_start, h_end, follow, floor)
+        self._grid_last = (op, res.moved, h_start, h_end, follow, (floor, min_substep))
         # second-order local error ~ dt^2: next step from how close this one came to the bound
         self._dt_next = max(
             dt * min(max(0.9 / math.sqrt(max(ratio, 1e-12)), 0.2), GRID_MAX_GROWTH),
@@ -1193,12 +1200,15 @@ class SPHSolver:
         particle moves by a uniform random fraction of the step's displacement at its vent point.
         ``grid_last`` is what the step's solve left: the operator, the faces' volumes, the start
         and end heights, the kernel radius (m) the new particles follow with and the
-        transport's ``floor``.
+        transport's ``(floor, min_substep)``.
         """
         from .lubrication_grid import transport
 
-        op, moved, h_start, h_end, rad, floor = grid_last
-        to_x, to_y = transport(op, x, y, np.full(x.size, rad), moved, h_start, h_end, floor=floor)
+        op, moved, h_start, h_end, rad, (floor, min_substep) = grid_last
+        to_x, to_y = transport(
+            op, x, y, np.full(x.size, rad), moved, h_start, h_end, floor=floor,
+            min_substep=min_substep,
+        )  # fmt: skip
         f = self.emitter.rng.random(x.size)
         return x + f * (to_x - x), y + f * (to_y - y)
 

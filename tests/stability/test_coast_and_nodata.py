@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from stability_invariants import (
     GRID_PUSH_OVERSHOOT,
-    VENT_PILE_UP,
     physical_speed_bound,
     raster_relief,
     run_case,
@@ -29,9 +28,6 @@ INTEGRATOR_XFAIL = {
     ("test_lava_runs_into_a_nodata_sea[ci]", "implicit"): (
         "thickness 1.787 m at t = 457.5 s (step 8) against the bound 1.736 m: "
         + GRID_PUSH_OVERSHOOT
-    ),
-    ("test_nodata_holes_on_land_keep_the_lava", "implicit"): (
-        "thickness 1.838 m at t = 169.5 s (step 2) against the bound 1.736 m: " + VENT_PILE_UP
     ),
 }
 

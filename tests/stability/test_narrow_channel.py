@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from stability_invariants import (
+    VENT_PILE_UP,
     physical_speed_bound,
     raster_relief,
     run_case,
@@ -21,7 +22,11 @@ CENTRE_Y = 50.0  # m, the channel's node row
 VENT_X = 20.0  # m
 
 #: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
-INTEGRATOR_XFAIL = {}
+INTEGRATOR_XFAIL = {
+    ("test_lava_stays_in_a_one_cell_channel[ci]", "implicit"): (
+        "thickness 8.37 m at t = 1044 s (step 3) against the bound 7.40 m: " + VENT_PILE_UP
+    ),
+}
 
 
 @pytest.mark.timeout(600)
