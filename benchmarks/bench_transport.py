@@ -2,8 +2,8 @@
 
 Usage: ``python benchmarks/bench_transport.py [--hours H] [--scenario FILE] [--set KEY=VALUE ...]``.
 
-Runs ``H`` hours (default 24) of a scene with the implicit grid step (by default the crusted
-ten-day eruption with latent heat and the Picard step, ``scenarios/ten_day_eruption.toml``) and,
+Runs ``H`` hours (default 24) of a scene with the Picard grid step (by default the ten-day
+eruption, ``scenarios/ten_day_eruption.toml``: the crust, the latent heat, the Picard step) and,
 at every step, moves the particles twice along the same map
 (:func:`lavahazard.lubrication_grid.transport`): with the shortest sub-step
 :data:`~lavahazard.lubrication_grid.MIN_SUBSTEP` (what the run uses) and with ``1e-5``, where a
@@ -25,13 +25,6 @@ import lavahazard.lubrication_grid as lg
 
 ROOT = Path(__file__).resolve().parents[1]
 
-CRUSTED = [
-    'physics.effects=["cooling","crust","temperature_viscosity","solidification"]',
-    "lava.crystals_grown=0.45",
-    'numerics.integrator="implicit"',
-    'numerics.implicit_step="picard"',
-]
-
 UNBOUNDED = 1.0e-5
 
 
@@ -39,11 +32,10 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--hours", type=float, default=24.0)
     p.add_argument("--scenario", default=str(ROOT / "scenarios" / "ten_day_eruption.toml"))
-    p.add_argument("--set", action="append", default=None, help="scenario override KEY=VALUE")
+    p.add_argument("--set", action="append", default=[], help="scenario override KEY=VALUE")
     a = p.parse_args(argv)
-    over = CRUSTED if a.set is None else a.set
     sc = lh.Scenario.from_toml(a.scenario).with_overrides(
-        [*over, f"run.duration={a.hours * 3600.0}", "run.output_times=[]"]
+        [*a.set, f"run.duration={a.hours * 3600.0}", "run.output_times=[]"]
     )
     lh.simulate(sc.with_overrides(["run.duration=3600"]))  # compile
 
