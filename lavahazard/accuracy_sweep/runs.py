@@ -60,9 +60,10 @@ def _time_limit(seconds: float | None):
         raise RunTimeout(f"past the {seconds:g} s wall-clock limit of a benchmark run")
 
     previous = signal.signal(signal.SIGALRM, alarm)
-    # and again every second after: an exception raised while Numba's own Python code runs
-    # (loading its cache, say) can be swallowed there
-    signal.setitimer(signal.ITIMER_REAL, seconds, 1.0)
+    # and again every tenth of a second after: an exception raised while Numba's own Python
+    # code runs (loading or writing its cache, say) can be swallowed there, and a short run
+    # may end within a second of it (a fresh cache's 1 ms limit test passed as "ok")
+    signal.setitimer(signal.ITIMER_REAL, seconds, 0.1)
     try:
         yield
     finally:
