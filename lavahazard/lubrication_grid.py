@@ -1083,83 +1083,141 @@ def _box_sum(a):
 
 
 @nb.njit(**JIT)
-def _picard_matrix(kf, h_lag, b, left, right, sink, a_dt_inv_dx2, n):
-    """COO entries of the Picard step's matrix on the cells a face with ``K_f > 0`` touches.
+def _picard_system(h_start, h_lag, b, c, q, sink, left, right, n_rows, n_cols, dt, inv_dx2):
+    """The Picard step's matrix (CSC), right-hand side and face coefficients.
 
-    Each face's flux ``K_f (S_L - S_R)`` is split into a diffusive part ``K_f (h_L - h_R)``
-    (symmetric weights ``a_dt K_f / dx^2``) and the bed's part ``K_f (b_L - b_R)``, advection
-    from the cell with the higher bed (the donor): ``u h_donor`` with the face's velocity
-    ``u = K_f (b_L - b_R) / h_donor`` at ``h_lag`` (``max(h_L, h_R)`` where the donor is dry
-    there). At ``h = h_lag`` the two parts sum to the flux exactly, so a lake at rest stays at
-    rest. The matrix ``I + a_dt (L + A)`` has non-positive off-diagonal entries and column sums
-    1 (each face takes from one cell what it gives the other): a nonsingular M-matrix, whose
-    inverse is non-negative, so the heights stay non-negative at any step. Sinks (``h = 0``)
-    are not unknowns. Returns ``(unknown, m, data, rows, cols, speed)``: each cell's position in
-    the system (-1 for cells not in it), the number of unknowns, the entries, and per face
-    ``u`` signed from left to right.
+    Each face's flux ``K_f (S_L - S_R)``, ``K_f`` as in :func:`_face_terms` at ``h_lag``, is
+    split into a diffusive part ``K_f (h_L - h_R)`` (symmetric weights ``dt K_f / dx^2``) and
+    the bed's part ``K_f (b_L - b_R)``, advection from the cell with the higher bed (the
+    donor): ``u h_donor`` with the face's velocity ``u = K_f (b_L - b_R) / h_donor`` at
+    ``h_lag`` (``max(h_L, h_R)`` where the donor is dry there). At ``h = h_lag`` the two parts
+    sum to the flux exactly, so a lake at rest stays at rest. The matrix
+    ``I + dt (L + A)`` has non-positive off-diagonal entries and column sums 1 (each face
+    takes from one cell what it gives the other): a nonsingular M-matrix, whose inverse is
+    non-negative, so the heights stay non-negative at any step.
+
+    The unknowns are the cells, sinks excepted, that a face with ``K_f > 0`` touches, numbered
+    in the cells' order, so that each column's rows come sorted (the neighbours below, left,
+    the cell, right, above). Returns ``(cells, data, indices, indptr, rhs, base, kf, speed)``:
+    the unknowns' cells, the CSC arrays, the right-hand side ``h_0 + dt q`` of the unknowns and
+    of every cell (sinks 0), and per face ``K_f`` and ``u`` signed from left to right.
     """
-    unknown = np.full(n, -1, dtype=np.int64)
-    m_u = 0
+    n = n_rows * n_cols
     nf = left.shape[0]
+    n_xf = n_rows * (n_cols - 1)
+    kf = np.empty(nf)
+    speed = np.zeros(nf)
+    diag = np.ones(n)
+    # the off-diagonal entry of each face in the column of its left and its right cell
+    to_left = np.zeros(nf)  # row L, column R
+    to_right = np.zeros(nf)  # row R, column L
+    a_dt = dt * inv_dx2
+    for f in range(nf):
+        i, j = left[f], right[f]
+        hl = h_lag[i] if not sink[i] and h_lag[i] > 0.0 else 0.0
+        hr = h_lag[j] if not sink[j] and h_lag[j] > 0.0 else 0.0
+        kl, kr = c[i] * hl * hl * hl, c[j] * hr * hr * hr
+        up_left = (b[i] + hl) - (b[j] + hr) >= 0.0
+        k = 0.5 * (kl + kr)
+        k_up = MOBILITY_CAP * (kl if up_left else kr)
+        if k > k_up:
+            k = k_up
+        kf[f] = k
+        if k <= 0.0:
+            continue
+        w = a_dt * k
+        diag[i] += w
+        diag[j] += w
+        to_left[f] -= w
+        to_right[f] -= w
+        db = b[i] - b[j]
+        h_d = hl if db >= 0.0 else hr
+        if h_d <= 0.0:
+            h_d = max(hl, hr)
+        u = k * abs(db) / h_d
+        speed[f] = u if db >= 0.0 else -u
+        if u > 0.0:
+            a = a_dt * u
+            if db >= 0.0:  # the left cell gives: its column takes a from it, R's row gains it
+                diag[i] += a
+                to_right[f] -= a
+            else:
+                diag[j] += a
+                to_left[f] -= a
+    unknown = np.full(n, -1, dtype=np.int64)
     for f in range(nf):
         if kf[f] > 0.0:
-            k = left[f]
-            if not sink[k] and unknown[k] < 0:
-                unknown[k] = m_u
-                m_u += 1
-            k = right[f]
-            if not sink[k] and unknown[k] < 0:
-                unknown[k] = m_u
-                m_u += 1
-    cap = m_u + 6 * nf
-    data = np.empty(cap)
-    rows = np.empty(cap, dtype=np.int64)
-    cols = np.empty(cap, dtype=np.int64)
-    speed = np.zeros(nf)
+            if not sink[left[f]]:
+                unknown[left[f]] = 0
+            if not sink[right[f]]:
+                unknown[right[f]] = 0
+    m_u = 0
+    for k in range(n):
+        if unknown[k] == 0:
+            unknown[k] = m_u
+            m_u += 1
+    cells = np.empty(m_u, dtype=np.int64)
+    indptr = np.empty(m_u + 1, dtype=np.int32)
+    data = np.empty(5 * m_u)
+    indices = np.empty(5 * m_u, dtype=np.int32)
+    rhs = np.empty(m_u)
+    base = np.zeros(n)
+    for k in range(n):
+        if not sink[k]:
+            base[k] = h_start[k] + dt * q[k]
     pos = 0
-    for k in range(m_u):
-        data[pos], rows[pos], cols[pos] = 1.0, k, k
-        pos += 1
-    for f in range(nf):
-        if kf[f] <= 0.0:
+    for k in range(n):
+        u_k = unknown[k]
+        if u_k < 0:
             continue
-        i, j = left[f], right[f]
-        w = a_dt_inv_dx2 * kf[f]
-        ui, uj = unknown[i], unknown[j]
-        if ui >= 0:
-            data[pos], rows[pos], cols[pos] = w, ui, ui
-            pos += 1
-        if uj >= 0:
-            data[pos], rows[pos], cols[pos] = w, uj, uj
-            pos += 1
-        if ui >= 0 and uj >= 0:
-            data[pos], rows[pos], cols[pos] = -w, ui, uj
-            pos += 1
-            data[pos], rows[pos], cols[pos] = -w, uj, ui
-            pos += 1
-        db = b[i] - b[j]
-        donor, taker = (i, j) if db >= 0.0 else (j, i)
-        h_d = h_lag[donor]
-        if h_d <= 0.0:
-            h_d = max(h_lag[i], h_lag[j])
-        u = kf[f] * abs(db) / h_d
-        speed[f] = u if db >= 0.0 else -u
-        ud, ut = unknown[donor], unknown[taker]
-        if ud >= 0 and u > 0.0:
-            a = a_dt_inv_dx2 * u
-            data[pos], rows[pos], cols[pos] = a, ud, ud
-            pos += 1
-            if ut >= 0:
-                data[pos], rows[pos], cols[pos] = -a, ut, ud
+        cells[u_k] = k
+        rhs[u_k] = base[k]
+        indptr[u_k] = pos
+        row, col = k // n_cols, k % n_cols
+        # the faces of cell k: below (k - n_cols is its left), left (k - 1), right, above
+        if row > 0:
+            f = n_xf + (row - 1) * n_cols + col
+            if unknown[k - n_cols] >= 0 and kf[f] > 0.0:
+                data[pos], indices[pos] = to_left[f], unknown[k - n_cols]
                 pos += 1
-    return unknown, m_u, data[:pos], rows[:pos], cols[:pos], speed
+        if col > 0:
+            f = row * (n_cols - 1) + col - 1
+            if unknown[k - 1] >= 0 and kf[f] > 0.0:
+                data[pos], indices[pos] = to_left[f], unknown[k - 1]
+                pos += 1
+        data[pos], indices[pos] = diag[k], u_k
+        pos += 1
+        if col < n_cols - 1:
+            f = row * (n_cols - 1) + col
+            if unknown[k + 1] >= 0 and kf[f] > 0.0:
+                data[pos], indices[pos] = to_right[f], unknown[k + 1]
+                pos += 1
+        if row < n_rows - 1:
+            f = n_xf + row * n_cols + col
+            if unknown[k + n_cols] >= 0 and kf[f] > 0.0:
+                data[pos], indices[pos] = to_right[f], unknown[k + n_cols]
+                pos += 1
+    indptr[m_u] = pos
+    return cells, data[:pos], indices[:pos], indptr, rhs, base, kf, speed
+
+
+@nb.njit(**JIT)
+def _face_volumes(h, kf, speed, left, right, dt):
+    """``dt`` times each face's flux at the new heights ``h``: diffusion plus upwind advection."""
+    nf = left.shape[0]
+    moved = np.empty(nf)
+    for f in range(nf):
+        hl, hr = h[left[f]], h[right[f]]
+        u = speed[f]
+        moved[f] = dt * (kf[f] * (hl - hr) + u * (hl if u >= 0.0 else hr))
+    return moved
 
 
 def picard_solve(op, h_start, h_lag, dt):
     """Backward Euler with the face mobilities and bed velocities frozen at ``h_lag``.
 
     ``h - dt (div(K_f grad h) - div(u h)) = h_0 + dt q`` with ``K_f = K_f(h_lag)`` and the
-    bed's advection ``u`` from :func:`_picard_matrix`: one sparse LU of an M-matrix, so the
+    bed's advection ``u`` from :func:`_picard_system`: one sparse LU of an M-matrix, so the
     heights stay non-negative and the faces' volumes (``dt`` times the flux at the new
     heights) conserve the lava exactly. Only the cells a face with ``K_f > 0`` touches are
     unknowns; every other cell takes ``h_0 + dt q`` (no face of it carries lava), the sinks
@@ -1168,29 +1226,20 @@ def picard_solve(op, h_start, h_lag, dt):
     Returns ``(h, moved)``: end heights (flattened) and ``moved`` per face
     (:meth:`LubricationGrid.fluxes` units times s, for :func:`transport`).
     """
-    keep = ~op.sink
-    lag = np.where(keep, np.maximum(h_lag, 0.0), 0.0)
-    kf, _, _, _ = op._face_mobility(lag)
-    n = h_start.size
-    base = np.where(keep, h_start + dt * op.q, 0.0)
-    unknown, m_u, data, rows, cols, speed = _picard_matrix(
-        kf, lag, op.b, op.left, op.right, op.sink, dt * op.inv_dx2, n
+    nr, nc = op.shape
+    cells, data, indices, indptr, rhs, h, kf, speed = _picard_system(
+        h_start, h_lag, op.b, op.c, op.q, op.sink, op.left, op.right, nr, nc, dt, op.inv_dx2
     )
-    h = base.copy()
+    m_u = cells.size
     if m_u:
-        a = sp.csc_matrix((data, (rows, cols)), shape=(m_u, m_u))
-        idx = np.flatnonzero(unknown >= 0)
-        rhs = np.empty(m_u)
-        rhs[unknown[idx]] = base[idx]
+        a = sp.csc_matrix((data, indices, indptr), shape=(m_u, m_u))
         # a symmetric minimum degree ordering on the symmetric pattern (as in factorise)
         lu = spla.splu(
             a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
             options={"SymmetricMode": True},
         )  # fmt: skip
-        h[idx] = np.maximum(lu.solve(rhs)[unknown[idx]], 0.0)  # round-off below zero
-    hl, hr = h[op.left], h[op.right]
-    moved = dt * (kf * (hl - hr) + speed * np.where(speed >= 0.0, hl, hr))
-    return h, moved
+        h[cells] = np.maximum(lu.solve(rhs), 0.0)  # round-off below zero
+    return h, _face_volumes(h, kf, speed, op.left, op.right, dt)
 
 
 def advance_picard(op, h_start, dt):

@@ -567,8 +567,7 @@ class SPHSolver:
         picard = nm.implicit_step == "picard"
         n = self.n
         terrain = self._sample(self.x, self.y)
-        # the push is taken at the step's end, spaced by the grid's thickness (_grid_push)
-        _, _, mob = self._surface(self.x, self.y, self.thickness, terrain, push=False)
+        mob = self._grid_mobility(terrain)
         if nm.max_dt is not None:
             dt_cap = min(dt_cap, nm.max_dt)
         diff = mob * self.thickness
@@ -700,6 +699,25 @@ class SPHSolver:
         safe = np.where(mob > 0.0, mob, np.inf)
         self._implicit_gradient = (-ux / safe, -uy / safe)
         return ux, uy, mob, dt
+
+    def _grid_mobility(self, terrain):
+        """The particles' mobility (m s-1) for the grid step; ``terrain`` is ``(z, gx, gy)``.
+
+        The grid solves its own surface, so the SPH gradient is needed only by a law whose
+        mobility depends on the slope (Bingham); the others take
+        :func:`lavahazard.sph.motion.column_mobility`. The separation push is taken at the
+        step's end, spaced by the grid's thickness (:meth:`_grid_push`).
+        """
+        if self.effects.bingham:
+            return self._surface(self.x, self.y, self.thickness, terrain, push=False)[2]
+        from .sph.motion import column_mobility
+
+        lava = self.lava
+        mu, tau = self._rheology_arrays()
+        return column_mobility(
+            self.thickness, terrain[1], terrain[2], self.effects.rheology, lava.density,
+            lava.gravity, mu, tau, np.empty(self.n),
+        )  # fmt: skip
 
     def _grid_push(self, x, y, thickness):
         """The separation push (m) of the grid step, at its end positions ``(x, y)`` (m).

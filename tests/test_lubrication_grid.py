@@ -359,6 +359,44 @@ def test_picard_solve_by_hand():
     assert moved[0] / dx**2 == pytest.approx(h[1], rel=1e-13)
 
 
+def test_picard_solve_is_backward_euler_of_the_frozen_flux_split():
+    """On a 2-D window with a bed, a vent, a sink and dry cells: the new heights are the start
+    plus the supply minus the divergence of the returned face volumes (conservation), and
+    each face volume is ``dt (K_f (h_L - h_R) + u h_donor)`` at the new heights with ``K_f``
+    from the operator's own face mobility at ``h_lag`` (:meth:`LubricationGrid._face_mobility`)
+    and ``u = K_f |b_L - b_R| / h_lag(donor)``, transcribed here face by face."""
+    rng = np.random.default_rng(11)
+    nr, nc = 7, 9
+    bed = rng.uniform(0.0, 2.0, (nr, nc))
+    supply = np.zeros((nr, nc))
+    supply[3, 4] = 0.05
+    sink = np.zeros((nr, nc), dtype=bool)
+    sink[0, 0] = True
+    op = _op((nr, nc), bed=bed, coef=rng.uniform(0.1, 1.0, (nr, nc)), supply=supply, sink=sink)
+    h0 = np.where(rng.random(nr * nc) < 0.6, rng.uniform(0.0, 1.5, nr * nc), 0.0)
+    h0[0] = 0.0
+    lag = np.maximum(h0, rng.uniform(0.0, 0.3, nr * nc) * (h0 > 0.0))
+    dt = 0.4
+    h, moved = lg.picard_solve(op, h0, lag, dt)
+    kf = op._face_mobility(np.where(op.sink, 0.0, lag))[0]
+    expected = np.empty_like(moved)
+    for f, (i, j) in enumerate(zip(op.left, op.right)):
+        db = op.b[i] - op.b[j]
+        donor = i if db >= 0.0 else j
+        h_d = lag[donor] if lag[donor] > 0.0 else max(lag[i], lag[j])
+        u = kf[f] * abs(db) / h_d if kf[f] > 0.0 else 0.0
+        expected[f] = dt * (kf[f] * (h[i] - h[j]) + u * h[donor] * (1.0 if donor == i else -1.0))
+    np.testing.assert_allclose(moved, expected, rtol=1e-12, atol=1e-15)
+    div = np.zeros(nr * nc)
+    np.add.at(div, op.left, moved)
+    np.add.at(div, op.right, -moved)
+    keep = ~op.sink
+    np.testing.assert_allclose(
+        h[keep], (h0 + dt * op.q - div * op.inv_dx2)[keep], rtol=1e-10, atol=1e-12
+    )
+    assert h.min() >= 0.0 and h[0] == 0.0
+
+
 def test_picard_keeps_a_lake_at_rest_and_the_lava_positive():
     """A lake whose surface is flat over a rough bed stays exactly as it is at any step (the
     bed's advection and the diffusion cancel at the frozen level); on a steep slope with a sink

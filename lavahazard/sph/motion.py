@@ -269,6 +269,30 @@ def surface_gradient(
 
 
 @nb.njit(**JIT_PARALLEL)
+def column_mobility(
+    thickness, terrain_gx, terrain_gy, rheology, density, gravity, viscosity, yield_strength,
+    out_mobility,
+):  # fmt: skip
+    """The rheology's mobility ``M`` (m s-1) of each column, for a law that ignores the slope.
+
+    The value :func:`surface_gradient` writes for a law whose mobility does not depend on
+    ``|grad S|`` (Newtonian, with or without temperature-dependent viscosity), without the
+    neighbour sums: the grid implicit step needs the mobility only. ``viscosity`` and
+    ``yield_strength`` are per particle or one value for all (Pa s, Pa), as there.
+    """
+    per_mu = 1 if viscosity.shape[0] > 1 else 0
+    per_tau = 1 if yield_strength.shape[0] > 1 else 0
+    for i in nb.prange(thickness.shape[0]):
+        hgx = terrain_gx[i]
+        hgy = terrain_gy[i]
+        out_mobility[i] = mobility(
+            thickness[i], 0.0, rheology, density, gravity, viscosity[i * per_mu],
+            yield_strength[i * per_tau], hgx * hgx + hgy * hgy,
+        )  # fmt: skip
+    return out_mobility
+
+
+@nb.njit(**JIT_PARALLEL)
 def separation_pushes(
     x, y, area, cell_start, x_min, y_min, cell_size, n_cx, n_cy, separation, reference_area,
     out_px, out_py,

@@ -690,3 +690,30 @@ def test_reduced_reynolds_hand_values():
     assert reduced_reynolds(ux, uy, mob, ell, vol, 10.0, 0.1)[2] == pytest.approx(6.0 / 8.0)
     z = np.zeros(0)
     assert reduced_reynolds(z, z, z, z, z, 10.0, 1.0) == (0.0, -1, 0.0)
+
+
+@pytest.mark.parametrize("per_particle_viscosity", [False, True])
+def test_column_mobility_is_the_lubrication_law_with_the_steep_slope_factor(
+    per_particle_viscosity,
+):
+    """``M = rho g h^2 / (3 mu) / (1 + |grad H|^2)^2`` by hand, and the gradient kernel's value."""
+    from lavahazard.sph.motion import column_mobility
+
+    rng = np.random.default_rng(4)
+    n = 60
+    x, y = rng.uniform(0.0, 30.0, n), rng.uniform(0.0, 30.0, n)
+    thickness = rng.uniform(0.05, 12.0, n)
+    thickness[3] = 0.0
+    tgx, tgy = rng.uniform(-1.5, 1.5, n), rng.uniform(-1.5, 1.5, n)
+    mu = rng.uniform(1e2, 1e6, n) if per_particle_viscosity else np.array([MU])
+    got = column_mobility(thickness, tgx, tgy, 0, RHO, G, mu, np.zeros(1), np.empty(n))
+    expected = RHO * G * thickness**2 / (3.0 * mu) / (1.0 + tgx**2 + tgy**2) ** 2
+    np.testing.assert_allclose(got, expected, rtol=1e-13)
+    assert got[3] == 0.0
+    smoothing = np.full(n, 8.0)
+    _, _, mob = gradient_and_mobility(
+        x, y, np.full(n, 4.0), np.maximum(thickness, 1e-3), smoothing, np.zeros(n), tgx, tgy,
+        well_balanced=True, correct=True, mu=mu,
+    )  # fmt: skip
+    wet = thickness > 0.0
+    np.testing.assert_allclose(got[wet], mob[wet], rtol=1e-12)
