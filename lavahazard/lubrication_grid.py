@@ -734,7 +734,7 @@ def face_fields(op, values):
 
 def transport(
     op, x, y, radius, flux_time_integral, h_start, h_end, max_move=0.5, floor=0.0,
-    min_substep=None,
+    min_substep=None, subcell=False,
 ):  # fmt: skip
     """Move points with the lava from ``h_start`` to ``h_end`` through the faces' volumes.
 
@@ -753,6 +753,15 @@ def transport(
     instead misses the volume a front cell passes on to the next one, and the front lags a little
     every step.)
 
+    A gather at least a cell wide is smooth over the cell: the points within one cell move
+    together, and a crowd of them smaller than a cell is never parted, however fast the grid
+    drains that cell. With ``subcell`` the point also takes the part of the face-interpolated
+    velocity that varies within its own cell, ``(xi - 1/2) (Phi_east - Phi_west) / h`` (``xi``
+    its position across the cell, 0 to 1) and likewise north-south: zero on average over the
+    cell, it spreads the points of a draining cell apart and packs those of a filling one as
+    the cell's own divergence does. It needs ``floor > 0`` (the divergence over a drained
+    cell's height is unbounded).
+
     In a cell the step drains completely ``h(s) = (1 - s) h_start`` and ``int v ds`` diverges
     logarithmically as ``s -> 1``; ``floor`` bounds ``h(s)`` below by that share of
     ``max(h_start, h_end)`` in the velocity (0: no bound). A midpoint whose move exceeds twice
@@ -763,11 +772,14 @@ def transport(
     Returns the new positions ``(x, y)`` (m).
     """
     nr, nc = op.shape
-    cell_x, cell_y = _cell_centred(op, flux_time_integral / op.grid.dx)
+    fx, fy = face_fields(op, flux_time_integral / op.grid.dx)
+    cell_x, cell_y = 0.5 * (fx[:, :-1] + fx[:, 1:]), 0.5 * (fy[:-1, :] + fy[1:, :])
+    div_x, div_y = fx[:, 1:] - fx[:, :-1], fy[1:, :] - fy[:-1, :]
     g = op.grid
     return _moser_paths(
-        x, y, radius, cell_x, cell_y, h_start.reshape(nr, nc), h_end.reshape(nr, nc),
-        g.x0, g.y0, g.dx, max_move, floor, MIN_SUBSTEP if min_substep is None else min_substep,
+        x, y, radius, cell_x, cell_y, div_x * subcell, div_y * subcell, h_start.reshape(nr, nc),
+        h_end.reshape(nr, nc), g.x0, g.y0, g.dx, max_move, floor,
+        MIN_SUBSTEP if min_substep is None else min_substep,
     )  # fmt: skip
 
 
@@ -853,9 +865,23 @@ MAX_SUBSTEPS = 100000
 
 
 @nb.njit(**JIT)
-def _moser_velocity(xp, yp, rad, s, px, py, a, b, x0, y0, dx, floor):
-    """Kernel gather of the cell velocities ``(px, py) / max((1 - s) a + s b, floor max(a, b))``."""
+def _moser_velocity(xp, yp, rad, s, px, py, qx, qy, a, b, x0, y0, dx, floor):
+    """Kernel gather of the cell velocities ``(px, py) / max((1 - s) a + s b, floor max(a, b))``.
+
+    Plus, from the point's own cell, ``(xi - 1/2) qx / h`` and ``(eta - 1/2) qy / h`` with
+    ``(qx, qy)`` the cell's east-west and north-south differences of the faces' values (zero
+    without the sub-cell term, see :func:`transport`).
+    """
     n_rows, n_cols = a.shape
+    ic = int(math.floor((xp - x0) / dx))
+    jc = int(math.floor((yp - y0) / dx))
+    sub_x = 0.0
+    sub_y = 0.0
+    if 0 <= ic < n_cols and 0 <= jc < n_rows:
+        hc = max((1.0 - s) * a[jc, ic] + s * b[jc, ic], floor * max(a[jc, ic], b[jc, ic]))
+        if hc > 0.0:
+            sub_x = ((xp - x0) / dx - ic - 0.5) * qx[jc, ic] / hc
+            sub_y = ((yp - y0) / dx - jc - 0.5) * qy[jc, ic] / hc
     i0, i1, j0, j1 = _kernel_span(xp, yp, rad, x0, y0, dx, n_rows, n_cols)
     vx = 0.0
     vy = 0.0
@@ -870,12 +896,12 @@ def _moser_velocity(xp, yp, rad, s, px, py, a, b, x0, y0, dx, floor):
                     vx += w * px[j, i] / h
                     vy += w * py[j, i] / h
     if total <= 0.0:
-        return 0.0, 0.0
-    return vx / total, vy / total
+        return sub_x, sub_y
+    return vx / total + sub_x, vy / total + sub_y
 
 
 @nb.njit(**JIT)
-def _moser_paths(x, y, radius, px, py, a, b, x0, y0, dx, max_move, floor, min_ds):
+def _moser_paths(x, y, radius, px, py, qx, qy, a, b, x0, y0, dx, max_move, floor, min_ds):
     n = x.shape[0]
     out_x = x.copy()
     out_y = y.copy()
@@ -888,14 +914,14 @@ def _moser_paths(x, y, radius, px, py, a, b, x0, y0, dx, max_move, floor, min_ds
         for _ in range(MAX_SUBSTEPS):
             if s >= 1.0:
                 break
-            vx, vy = _moser_velocity(xp, yp, rad, s, px, py, a, b, x0, y0, dx, floor)
+            vx, vy = _moser_velocity(xp, yp, rad, s, px, py, qx, qy, a, b, x0, y0, dx, floor)
             speed = math.sqrt(vx * vx + vy * vy)
             ds = 1.0 - s
             if speed * ds > max_move * dx:
                 ds = max(max_move * dx / speed, min(min_ds, ds))
             for _ in range(60):  # midpoint rule; a midpoint that jumps far halves the sub-step
                 mx, my = _moser_velocity(
-                    xp + 0.5 * ds * vx, yp + 0.5 * ds * vy, rad, s + 0.5 * ds, px, py, a, b,
+                    xp + 0.5 * ds * vx, yp + 0.5 * ds * vy, rad, s + 0.5 * ds, px, py, qx, qy, a, b,
                     x0, y0, dx, floor,
                 )  # fmt: skip
                 move = math.sqrt(mx * mx + my * my) * ds

@@ -235,6 +235,35 @@ def test_transport_moves_the_first_moment_with_the_lava():
     assert np.allclose((vol * ny).sum() / vol.sum(), (h1 * yc).sum() / h1.sum(), atol=0.05)
 
 
+@pytest.mark.parametrize("radius", [1.0, 2.5])
+def test_subcell_velocity_brings_the_particles_closer_to_the_grids_heights(radius):
+    """A Picard step of a Gaussian pile on a slope: with the sub-cell part of the velocity the
+    particles' own deposit at their new positions lies closer to the heights the grid solved
+    (L1 share 0.086 against 0.104 at a one-cell kernel, 0.103 against 0.112 at 2.5 cells;
+    with the part's sign reversed 0.125 and 0.112), and their centroid and spread still follow
+    the grid's."""
+    rng = np.random.default_rng(3)
+    n, dx = 4000, 1.0
+    px, py = rng.normal(20.0, 3.0, n), rng.normal(20.0, 3.0, n)
+    vol = np.full(n, 30.0 / n)
+    bed = np.add.outer(np.zeros(40), 0.2 * np.arange(40) * dx)[:, ::-1].copy()
+    op = _op((40, 40), bed=bed, coef=1.0, dx=dx)
+    rad = np.full(n, radius * dx)
+    args = (0.0, 0.0, dx, 40, 40)
+    h0 = deposit_kernel(px, py, rad, vol / dx**2, *args, np.zeros((40, 40))).ravel()
+    res = lg.advance_picard(op, h0, 150.0)
+    h1 = res.h_end
+    xc = np.meshgrid(np.arange(40) + 0.5, np.arange(40) + 0.5)[0]
+    cx_grid = (h1 * xc).sum() / h1.sum()
+    mismatch = {}
+    for subcell in (False, True):
+        nx, ny = transport(op, px, py, rad, res.moved, h0, h1.ravel(), floor=0.1, subcell=subcell)
+        hp = deposit_kernel(nx, ny, rad, vol / dx**2, *args, np.zeros((40, 40)))
+        mismatch[subcell] = np.abs(hp - h1).sum() / h1.sum()
+        assert (vol * nx).sum() / vol.sum() == pytest.approx(cx_grid, abs=0.015)
+    assert mismatch[True] < 0.95 * mismatch[False]
+
+
 def test_fill_dry_extends_by_rings():
     v = np.zeros((5, 5))
     wet = np.zeros((5, 5), dtype=bool)

@@ -205,7 +205,7 @@ VENT_PILE_UP = (
 #: bounds (the strict xfails of its vent cases), measured on those cases: not at the second
 #: step (its controller has no explicit-limit floor), but later, at the 11th to 122nd step,
 #: by 0.6 to 17 % of the bound.
-#: Why two grid-step cases exceed their thickness bound by 3-4 % (their modules'
+#: Why a grid-step case exceeds its thickness bound by 3 % (its module's
 #: ``INTEGRATOR_XFAIL``).
 GRID_PUSH_OVERSHOOT = (
     "the grid step's separation push, spaced by the grid's thickness at 0.9 "

@@ -6,7 +6,6 @@ import warnings
 
 import pytest
 from stability_invariants import (
-    GRID_PUSH_OVERSHOOT,
     VENT_PILE_UP,
     InviscidFromThickestColumn,
     physical_speed_bound,
@@ -39,10 +38,6 @@ INTEGRATOR_XFAIL = {
     ),
     ("test_high_effusion_rate_from_a_small_vent[lubrication-ci-seed6]", "implicit"): (
         "thickness 12.0 m at t = 10 s (step 2) against the bound 11.6 m: " + VENT_PILE_UP
-    ),
-    ("test_high_effusion_rate_from_a_small_vent[lubrication-ci]", "picard"): (
-        "thickness 12.01 m at t = 9.10 s (step 14) against the bound 11.57 m: "
-        + GRID_PUSH_OVERSHOOT
     ),
 }
 
