@@ -756,11 +756,15 @@ def transport(
     A gather at least a cell wide is smooth over the cell: the points within one cell move
     together, and a crowd of them smaller than a cell is never parted, however fast the grid
     drains that cell. With ``subcell`` the point also takes the part of the face-interpolated
-    velocity that varies within its own cell, ``(xi - 1/2) (Phi_east - Phi_west) / h`` (``xi``
-    its position across the cell, 0 to 1) and likewise north-south: zero on average over the
-    cell, it spreads the points of a draining cell apart and packs those of a filling one as
-    the cell's own divergence does. It needs ``floor > 0`` (the divergence over a drained
-    cell's height is unbounded).
+    velocity that varies within its own cell where that part spreads the cell's points apart,
+    ``(xi - 1/2) max(Phi_east - Phi_west, 0) / h`` (``xi`` its position across the cell, 0 to 1)
+    and likewise north-south: zero on average over the cell, it parts the points of a cell the
+    step drains. Its compressing half (a filling cell) is left out: there the gather, smoothed
+    with slower or dry neighbours, does not vanish where the face-interpolated velocity does,
+    and the two together make a stagnation point inside the cell that the points collapse onto
+    (a hazard member of Piton de la Fournaise: a 681 m deposit in one 45 m cell after one step,
+    on 13 m of lava, and the next step collapsed). It needs ``floor > 0`` (the divergence over
+    a drained cell's height is unbounded).
 
     In a cell the step drains completely ``h(s) = (1 - s) h_start`` and ``int v ds`` diverges
     logarithmically as ``s -> 1``; ``floor`` bounds ``h(s)`` below by that share of
@@ -774,7 +778,9 @@ def transport(
     nr, nc = op.shape
     fx, fy = face_fields(op, flux_time_integral / op.grid.dx)
     cell_x, cell_y = 0.5 * (fx[:, :-1] + fx[:, 1:]), 0.5 * (fy[:-1, :] + fy[1:, :])
-    div_x, div_y = fx[:, 1:] - fx[:, :-1], fy[1:, :] - fy[:-1, :]
+    # the spreading half of each cell's divergence (see above)
+    div_x = np.maximum(fx[:, 1:] - fx[:, :-1], 0.0)
+    div_y = np.maximum(fy[1:, :] - fy[:-1, :], 0.0)
     g = op.grid
     return _moser_paths(
         x, y, radius, cell_x, cell_y, div_x * subcell, div_y * subcell, h_start.reshape(nr, nc),
@@ -869,8 +875,8 @@ def _moser_velocity(xp, yp, rad, s, px, py, qx, qy, a, b, x0, y0, dx, floor):
     """Kernel gather of the cell velocities ``(px, py) / max((1 - s) a + s b, floor max(a, b))``.
 
     Plus, from the point's own cell, ``(xi - 1/2) qx / h`` and ``(eta - 1/2) qy / h`` with
-    ``(qx, qy)`` the cell's east-west and north-south differences of the faces' values (zero
-    without the sub-cell term, see :func:`transport`).
+    ``(qx, qy)`` the cell's spreading east-west and north-south differences of the faces' values
+    (zero without the sub-cell term, see :func:`transport`).
     """
     n_rows, n_cols = a.shape
     ic = int(math.floor((xp - x0) / dx))

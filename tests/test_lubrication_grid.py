@@ -239,9 +239,8 @@ def test_transport_moves_the_first_moment_with_the_lava():
 def test_subcell_velocity_brings_the_particles_closer_to_the_grids_heights(radius):
     """A Picard step of a Gaussian pile on a slope: with the sub-cell part of the velocity the
     particles' own deposit at their new positions lies closer to the heights the grid solved
-    (L1 share 0.086 against 0.104 at a one-cell kernel, 0.103 against 0.112 at 2.5 cells;
-    with the part's sign reversed 0.125 and 0.112), and their centroid and spread still follow
-    the grid's."""
+    (L1 share 0.097 against 0.104 at a one-cell kernel, 0.109 against 0.112 at 2.5 cells),
+    and their centroid still follows the grid's."""
     rng = np.random.default_rng(3)
     n, dx = 4000, 1.0
     px, py = rng.normal(20.0, 3.0, n), rng.normal(20.0, 3.0, n)
@@ -261,7 +260,34 @@ def test_subcell_velocity_brings_the_particles_closer_to_the_grids_heights(radiu
         hp = deposit_kernel(nx, ny, rad, vol / dx**2, *args, np.zeros((40, 40)))
         mismatch[subcell] = np.abs(hp - h1).sum() / h1.sum()
         assert (vol * nx).sum() / vol.sum() == pytest.approx(cx_grid, abs=0.015)
-    assert mismatch[True] < 0.95 * mismatch[False]
+    assert mismatch[True] < mismatch[False]
+
+
+def test_subcell_velocity_leaves_filling_cells_alone():
+    """A row of cells whose two end cells feed its middle: the same flux through every inner
+    face towards x = 4.5 m, so the cells between pass their lava on and the middle one fills.
+    No cell the points cross spreads apart, so the sub-cell part is zero and the points move
+    exactly as without it; with the flux reversed (the middle drains) they move differently."""
+    n_cols = 9
+    op = _op((1, n_cols))
+    x_faces = np.arange(1, n_cols)  # the inner faces' x (m)
+    inward = np.where(x_faces < 4.5, 0.3, -0.3)
+    h0 = np.full(n_cols, 1.0)
+    div = np.zeros(n_cols)
+    np.add.at(div, op.left, inward)
+    np.add.at(div, op.right, -inward)
+    h1 = h0 - div
+    x = np.linspace(1.2, 7.8, 40)  # off the end cells, the sources
+    y = np.full(40, 0.5)
+    rad = np.full(40, 1.0)
+    args = (op, x, y, rad, inward, h0, h1)
+    plain = transport(*args, floor=0.1)
+    np.testing.assert_array_equal(transport(*args, floor=0.1, subcell=True)[0], plain[0])
+    outward = -inward
+    h2 = h0 + div
+    assert h2.min() > 0.0
+    spread = transport(op, x, y, rad, outward, h0, h2, floor=0.1, subcell=True)[0]
+    assert not np.allclose(spread, transport(op, x, y, rad, outward, h0, h2, floor=0.1)[0])
 
 
 def test_fill_dry_extends_by_rings():

@@ -68,9 +68,10 @@ def test_implicit_constant_volume_front(step):
 @pytest.mark.parametrize(
     "step",
     _steps(
-        picard="Picard step: the front -1.38 % of Huppert's (the reference -1.67 %, "
-        "within the bound), but the centroid +1.46 % against the reference's -2.68 % "
-        "(bound 1.5 %): the first-order step carries the current's bulk ahead of it",
+        picard="Picard step: the front -4.57 % of Huppert's (the reference -1.67 %, "
+        "within the bound), but the centroid +2.24 % against the reference's -2.68 % "
+        "(bound 1.5 %): the first-order step carries the current's bulk ahead of it (the transport "
+        "without its sub-cell velocity: -1.38 % and +1.46 %)",
     ),
 )
 def test_grid_implicit_slope_current_keeps_pace_with_the_thin_layer_reference(step):
@@ -186,7 +187,7 @@ def test_grid_implicit_vent_holds_what_explicit_steps_hold(spacing, duration, st
 @pytest.mark.parametrize(
     "step",
     _steps(
-        picard="Picard step: median step 17.4 min l^2/D, below 20 (the first-order "
+        picard="Picard step: median step 19.4 min l^2/D, below 20 (the first-order "
         "estimate is larger than SDIRK2's at the same step)",
     ),
 )
@@ -243,8 +244,8 @@ EXPLICIT_STABLE = 0.8
             "constant_volume",
             1.0,
             "picard",
-            reason="Picard step at 1 m: the 600 s front 95.2 m against Huppert's 102.4 m "
-            "(-7.1 %, bound 3 %)",
+            reason="Picard step at 1 m: the 600 s front 95.7 m against Huppert's 102.4 m "
+            "(-6.6 %, bound 3 %)",
         ),
         ("constant_flux", 2.0, "picard"),
     ],
