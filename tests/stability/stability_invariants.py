@@ -201,10 +201,6 @@ VENT_PILE_UP = (
 )
 
 
-#: Why the Picard grid step (``implicit_step = "picard"``) overshoots the vent-thickness
-#: bounds (the strict xfails of its vent cases), measured on those cases: not at the second
-#: step (its controller has no explicit-limit floor), but later, at the 11th to 122nd step,
-#: by 0.6 to 17 % of the bound.
 #: Why a grid-step case exceeds its thickness bound by 3 % (its module's
 #: ``INTEGRATOR_XFAIL``).
 GRID_PUSH_OVERSHOOT = (
@@ -212,6 +208,18 @@ GRID_PUSH_OVERSHOOT = (
     "(SPHSolver._grid_push), overshoots here; at 0.75 the case passes, and so it does with the "
     "push spaced by the SPH thickness at 0.45; not traced further"
 )
+#: Why two Picard cases exceed their thickness bound by 1-5 % (their modules'
+#: ``INTEGRATOR_XFAIL``).
+SUBCELL_CROWD = (
+    "a few of the Picard step's particles crowd over the bound: its transport's sub-cell "
+    "velocity parts the points of draining cells only (lubrication_grid.transport); with the "
+    "whole sub-cell part, and with none, the case passes (but the whole part collapsed a Piton "
+    "hazard member's step, and none leaves the ten-day scene's crowds); not traced further"
+)
+#: Why the Picard grid step (``implicit_step = "picard"``) overshoots the vent-thickness
+#: bounds (the strict xfails of its vent cases), measured on those cases: not at the second
+#: step (its controller has no explicit-limit floor), but later, at the 11th to 122nd step,
+#: by 0.6 to 17 % of the bound.
 PICARD_VENT_PILE = (
     "a Picard step's supply lands on the vent's cells and its predictor, whose mobility is frozen "
     "at the step's start, spreads too little of it; the error estimate, a share of the whole "

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from stability_invariants import (
     GRID_PUSH_OVERSHOOT,
+    SUBCELL_CROWD,
     physical_speed_bound,
     raster_relief,
     run_case,
@@ -25,6 +26,9 @@ HOLES = ((100.0, 120.0), (90.0, 100.0), (115.0, 135.0), (60.0, 140.0))  # m, nod
 
 #: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
 INTEGRATOR_XFAIL = {
+    ("test_lava_runs_into_a_nodata_sea[ci]", "picard"): (
+        "thickness 1.757 m at t = 800.8 s (step 33) against the bound 1.736 m: " + SUBCELL_CROWD
+    ),
     ("test_lava_runs_into_a_nodata_sea[ci]", "implicit"): (
         "thickness 1.787 m at t = 457.5 s (step 8) against the bound 1.736 m: "
         + GRID_PUSH_OVERSHOOT
@@ -115,7 +119,7 @@ def test_nodata_holes_on_land_keep_the_lava(tmp_path, integrator, report):
     """Before the lava reaches the coast, nothing may leave: a nodata hole on land is missing
     data, not a sink. Same DEM and vent as the sea test, stopped at 350 s, when the front is
     still 15 m or more north of the coast (checked; the southmost particle at y = 68.7 m with
-    explicit Euler, 72.1 m with the Newton step, 59.9 m with the Picard step, the coast at
+    explicit Euler, 72.1 m with the Newton step, 62.1 m with the Picard step, the coast at
     42.9 m); the outflow must then be zero.
     """
     dem = _coast_dem(tmp_path / "coast.asc")

@@ -68,8 +68,8 @@ def test_implicit_constant_volume_front(step):
 @pytest.mark.parametrize(
     "step",
     _steps(
-        picard="Picard step: the front -4.57 % of Huppert's (the reference -1.67 %, "
-        "within the bound), but the centroid +2.24 % against the reference's -2.68 % "
+        picard="Picard step: the front -3.49 % of Huppert's (the reference -1.67 %, "
+        "within the bound), but the centroid +1.74 % against the reference's -2.68 % "
         "(bound 1.5 %): the first-order step carries the current's bulk ahead of it (the transport "
         "without its sub-cell velocity: -1.38 % and +1.46 %)",
     ),
@@ -244,8 +244,8 @@ EXPLICIT_STABLE = 0.8
             "constant_volume",
             1.0,
             "picard",
-            reason="Picard step at 1 m: the 600 s front 95.7 m against Huppert's 102.4 m "
-            "(-6.6 %, bound 3 %)",
+            reason="Picard step at 1 m: the 600 s front 95.2 m against Huppert's 102.4 m "
+            "(-7.1 %, bound 3 %)",
         ),
         ("constant_flux", 2.0, "picard"),
     ],
