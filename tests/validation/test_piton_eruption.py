@@ -41,7 +41,7 @@ def test_the_whole_eruption_reaches_the_mapped_flow_and_keeps_its_lava(eruption)
     Bounds: the hit rate (share of the mapped area inundated) at least 0.5, the Jaccard index at
     least 0.3 (probabilistic lobe codes score 0.13-0.19 on this outline, the issue that asked
     for this check), and the front past the outline's reach but short of the sea, which
-    DOWNFLOWGO's channel reaches at these rates. Measured: hit 0.62, Jaccard 0.40, runout 5.7 km.
+    DOWNFLOWGO's channel reaches at these rates. Measured: hit 0.63, Jaccard 0.39, runout 5.6 km.
     """
     from lavahazard.compare import footprint_fit
 
