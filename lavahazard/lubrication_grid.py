@@ -216,13 +216,18 @@ def _face_terms(h, b, c, left, right):
 
 
 @nb.njit(inline="always", **JIT)
-def _face_flux(hl, hr, bl, br, cl, cr):
-    """``K_f (S_L - S_R)`` across one face, ``K_f`` as in ``_face_terms``."""
-    d = (bl + hl) - (br + hr)
+def _face_k(hl, hr, bl, br, cl, cr):
+    """``K_f`` of one face, as in ``_face_terms`` (without its derivatives)."""
     kl, kr = cl * hl * hl * hl, cr * hr * hr * hr  # products: pow() doubled the sweeps' time
     mean = 0.5 * (kl + kr)
-    k_up = MOBILITY_CAP * (kl if d >= 0.0 else kr)
-    return (mean if mean <= k_up else k_up) * d
+    k_up = MOBILITY_CAP * (kl if (bl + hl) - (br + hr) >= 0.0 else kr)
+    return mean if mean <= k_up else k_up
+
+
+@nb.njit(inline="always", **JIT)
+def _face_flux(hl, hr, bl, br, cl, cr):
+    """``K_f (S_L - S_R)`` across one face, ``K_f`` as in ``_face_terms``."""
+    return _face_k(hl, hr, bl, br, cl, cr) * ((bl + hl) - (br + hr))
 
 
 @nb.njit(inline="always", **JIT)
@@ -1148,12 +1153,7 @@ def _picard_system(h_start, h_lag, b, c, q, sink, left, right, n_rows, n_cols, d
         i, j = left[f], right[f]
         hl = h_lag[i] if not sink[i] and h_lag[i] > 0.0 else 0.0
         hr = h_lag[j] if not sink[j] and h_lag[j] > 0.0 else 0.0
-        kl, kr = c[i] * hl * hl * hl, c[j] * hr * hr * hr
-        up_left = (b[i] + hl) - (b[j] + hr) >= 0.0
-        k = 0.5 * (kl + kr)
-        k_up = MOBILITY_CAP * (kl if up_left else kr)
-        if k > k_up:
-            k = k_up
+        k = _face_k(hl, hr, b[i], b[j], c[i], c[j])
         kf[f] = k
         if k <= 0.0:
             continue
