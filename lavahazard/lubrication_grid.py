@@ -782,7 +782,7 @@ def transport(
     """
     nr, nc = op.shape
     fx, fy = face_fields(op, flux_time_integral / op.grid.dx)
-    cell_x, cell_y = 0.5 * (fx[:, :-1] + fx[:, 1:]), 0.5 * (fy[:-1, :] + fy[1:, :])
+    cell_x, cell_y = _face_means(fx, fy)
     # the spreading half of each cell's divergence (see above)
     div_x = np.maximum(fx[:, 1:] - fx[:, :-1], 0.0)
     div_y = np.maximum(fy[1:, :] - fy[:-1, :], 0.0)
@@ -796,7 +796,11 @@ def transport(
 
 def _cell_centred(op, face_values):
     """Per cell, the means of a per-face quantity over its west/east and south/north faces."""
-    fx, fy = face_fields(op, face_values)
+    return _face_means(*face_fields(op, face_values))
+
+
+def _face_means(fx, fy):
+    """Per cell, the means of staggered face fields (:func:`face_fields`) over its faces."""
     return 0.5 * (fx[:, :-1] + fx[:, 1:]), 0.5 * (fy[:-1, :] + fy[1:, :])
 
 

@@ -656,11 +656,11 @@ class SPHSolver:
         # The Picard step's points also take the sub-cell part of the velocity, which parts the
         # crowds a cell-wide gather leaves together (lubrication_grid.transport); the Newton
         # step's floor of 0 makes that part diverge in the cells filling from dry.
-        floor, min_substep = (GRID_DRAINED_FLOOR, None) if picard else (0.0, 0.0)
-        new_x, new_y = transport(
-            op, self.x, self.y, rad, res.moved, h_start, h_end, floor=floor,
-            min_substep=min_substep, subcell=picard,
-        )  # fmt: skip
+        if picard:
+            paths = dict(floor=GRID_DRAINED_FLOOR, min_substep=None, subcell=True)
+        else:
+            paths = dict(floor=0.0, min_substep=0.0, subcell=False)
+        new_x, new_y = transport(op, self.x, self.y, rad, res.moved, h_start, h_end, **paths)
         # the lubrication law's range is judged on the grid's velocity at the step's end, where
         # the solve leaves the lava: the particles' SPH velocity after a long step reflects their
         # disorder, and the grid's at the step's start sees the lava just erupted as a spike on
@@ -689,7 +689,7 @@ class SPHSolver:
         # 10 m of the vent: explicit Euler 630.2 m3, Picard 637.1 m3, Newton 630.3 m3 (the case
         # of tests/validation/test_implicit.py).
         follow = cell if picard else float(np.median(rad))
-        self._grid_last = (op, res.moved, h_start, h_end, follow, (floor, min_substep, picard))
+        self._grid_last = (op, res.moved, h_start, h_end, follow, paths)
         # second-order local error ~ dt^2: next step from how close this one came to the bound
         self._dt_next = max(
             dt * min(max(0.9 / math.sqrt(max(ratio, 1e-12)), 0.2), GRID_MAX_GROWTH),
@@ -1221,15 +1221,12 @@ class SPHSolver:
         particle moves by a uniform random fraction of the step's displacement at its vent point.
         ``grid_last`` is what the step's solve left: the operator, the faces' volumes, the start
         and end heights, the kernel radius (m) the new particles follow with and the
-        transport's ``(floor, min_substep, subcell)``.
+        transport's keyword arguments (``floor``, ``min_substep``, ``subcell``).
         """
         from .lubrication_grid import transport
 
-        op, moved, h_start, h_end, rad, (floor, min_substep, subcell) = grid_last
-        to_x, to_y = transport(
-            op, x, y, np.full(x.size, rad), moved, h_start, h_end, floor=floor,
-            min_substep=min_substep, subcell=subcell,
-        )  # fmt: skip
+        op, moved, h_start, h_end, rad, paths = grid_last
+        to_x, to_y = transport(op, x, y, np.full(x.size, rad), moved, h_start, h_end, **paths)
         f = self.emitter.rng.random(x.size)
         return x + f * (to_x - x), y + f * (to_y - y)
 
