@@ -12,8 +12,9 @@ a dry bank is never drained, and a front advances by as many cells in a step as 
 Each implicit stage is solved by Newton's method on the full
 nonlinearity (the mobility at the new time level), so the step is bounded by accuracy only
 (:func:`advance`); the linearly implicit alternative, ``[numerics] implicit_step = "picard"``,
-freezes the face mobilities and the bed's velocities and takes two sparse solves per step
-(:func:`advance_picard`).
+freezes the face mobilities and the bed's velocities and takes two sparse solves per step,
+and a third for the faces' volumes the particles follow (:func:`advance_picard`,
+:func:`loop_free_volumes`).
 
 The grid carries nothing between steps: the particles are deposited on it at the start of a step
 (each spread over its own smoothing length), the heights are advanced there, and the particles
@@ -870,9 +871,10 @@ def _gather_ratio(x, y, radius, qx, qy, h, x0, y0, dx):
 #: The shortest sub-step of :func:`transport`'s path parameter ``s`` (which runs from 0 to 1 over
 #: the step). Where even this sub-step would carry a point more than ``2 max_move`` cells, its
 #: move is shortened to that: the point lags the map there. Such speeds occur where the step's
-#: face volumes circulate or converge far beyond the lava the cells hold (a pile draining on a
-#: steep bed within one Picard step), and a point there went round or back and forth for up to
-#: 10^5 sub-steps, 90 % of the transport's time on the crusted ten-day scene; with this bound no
+#: face volumes pass far more lava through a cell than it holds (a pile draining on a steep bed
+#: within one step). Following the Picard corrector's own volumes, which circulate there
+#: (:func:`advance_picard`), a point went round or back and forth for up to 10^5 sub-steps,
+#: 90 % of the transport's time on the crusted ten-day scene. With this bound no
 #: point takes more than about 1 / MIN_SUBSTEP sub-steps (``benchmarks/bench_transport.py``).
 MIN_SUBSTEP = 1.0 / 1024.0
 #: The most sub-steps of one point in :func:`transport`; a point that reaches it stays where it is.
@@ -1123,6 +1125,11 @@ def _box_sum(a):
     return out
 
 
+#: A Picard face whose surface difference is at most this share of its height difference (a
+#: level surface over a stepped bed, to round-off) carries no lava (:func:`_picard_system`).
+LEVEL_SHARE = 1.0e-9
+
+
 @nb.njit(**JIT)
 def _picard_system(h_start, h_lag, b, c, q, sink, left, right, n_rows, n_cols, dt, inv_dx2):
     """The Picard step's matrix (CSC), right-hand side and face coefficients.
@@ -1131,8 +1138,18 @@ def _picard_system(h_start, h_lag, b, c, q, sink, left, right, n_rows, n_cols, d
     split into a diffusive part ``K_f (h_L - h_R)`` (symmetric weights ``dt K_f / dx^2``) and
     the bed's part ``K_f (b_L - b_R)``, advection from the cell with the higher bed (the
     donor): ``u h_donor`` with the face's velocity ``u = K_f (b_L - b_R) / h_donor`` at
-    ``h_lag`` (``max(h_L, h_R)`` where the donor is dry there). At ``h = h_lag`` the two parts
-    sum to the flux exactly, so a lake at rest stays at rest. The matrix
+    ``h_lag`` (``max(h_L, h_R)`` where the donor is dry there). Where the bed falls towards
+    the cell the surface rises to (lava lying against a rising slope, the donor the thin cell
+    up the slope), that velocity is unbounded as the donor thins while ``K_f`` is the thick
+    cell's: there the whole flux is taken as diffusion of ``h``, with the weight
+    ``K_f (S_L - S_R) / (h_L - h_R)`` (between 0 and ``K_f``: the two differences have the
+    same sign and ``|S_L - S_R| < |h_L - h_R|``), and no advection. (Split into a diffusion
+    and an advection from a 0.02 m donor, such faces passed 10^5 m3 in one step of the ten-day
+    scene through cells holding 0.1 m.) At ``h = h_lag`` the parts sum to the flux exactly. A
+    face whose surface difference is at most :data:`LEVEL_SHARE` of its height difference
+    carries nothing: a lake at rest stays exactly at rest, where the split
+    with the predictor's round-off in ``h_lag`` moved it by 10^-8 at 10^4 explicit limits. The
+    matrix
     ``I + dt (L + A)`` has non-positive off-diagonal entries and column sums 1 (each face
     takes from one cell what it gives the other): a nonsingular M-matrix, whose inverse is
     non-negative, so the heights stay non-negative at any step.
@@ -1145,7 +1162,6 @@ def _picard_system(h_start, h_lag, b, c, q, sink, left, right, n_rows, n_cols, d
     """
     n = n_rows * n_cols
     nf = left.shape[0]
-    n_xf = n_rows * (n_cols - 1)
     kf = np.empty(nf)
     speed = np.zeros(nf)
     diag = np.ones(n)
@@ -1161,12 +1177,29 @@ def _picard_system(h_start, h_lag, b, c, q, sink, left, right, n_rows, n_cols, d
         kf[f] = k
         if k <= 0.0:
             continue
+        db = b[i] - b[j]
+        dh = hl - hr
+        ratio = (dh + db) / dh if db != 0.0 and dh != 0.0 else 1.0
+        if abs(ratio) <= LEVEL_SHARE:
+            kf[f] = 0.0  # a level surface: the face carries nothing (see above)
+            continue
+        if 0.0 < ratio < 1.0:
+            # the bed falls towards the cell the surface rises to (lava against a rising
+            # slope): the flux as diffusion of h alone, K_f (S_L - S_R) / (h_L - h_R) in
+            # (0, 1) times K_f (see above); no advection
+            k *= ratio
+            kf[f] = k
+            w = a_dt * k
+            diag[i] += w
+            diag[j] += w
+            to_left[f] -= w
+            to_right[f] -= w
+            continue
         w = a_dt * k
         diag[i] += w
         diag[j] += w
         to_left[f] -= w
         to_right[f] -= w
-        db = b[i] - b[j]
         h_d = hl if db >= 0.0 else hr
         if h_d <= 0.0:
             h_d = max(hl, hr)
@@ -1187,27 +1220,44 @@ def _picard_system(h_start, h_lag, b, c, q, sink, left, right, n_rows, n_cols, d
                 unknown[left[f]] = 0
             if not sink[right[f]]:
                 unknown[right[f]] = 0
+    cells, data, indices, indptr = _csc_matrix(unknown, diag, to_left, to_right, kf, n_cols)
+    rhs = np.empty(cells.size)
+    base = np.zeros(n)
+    for k in range(n):
+        if not sink[k]:
+            base[k] = h_start[k] + dt * q[k]
+    for u_k in range(cells.size):
+        rhs[u_k] = base[cells[u_k]]
+    return cells, data, indices, indptr, rhs, base, kf, speed
+
+
+@nb.njit(**JIT)
+def _csc_matrix(unknown, diag, to_left, to_right, kf, n_cols):
+    """The five-point matrix of the cells with ``unknown >= 0`` (numbered here, in cell order).
+
+    ``diag`` per cell, and per face its entry in its left cell's row (``to_left``) and in its
+    right cell's (``to_right``), for the faces with ``kf > 0``. Each column's rows come sorted
+    (the neighbours below, left, the cell, right, above). Returns ``(cells, data, indices,
+    indptr)``: the unknowns' cells and the CSC arrays.
+    """
+    n = unknown.shape[0]
+    n_rows = n // n_cols
+    n_xf = n_rows * (n_cols - 1)
     m_u = 0
     for k in range(n):
-        if unknown[k] == 0:
+        if unknown[k] >= 0:
             unknown[k] = m_u
             m_u += 1
     cells = np.empty(m_u, dtype=np.int64)
     indptr = np.empty(m_u + 1, dtype=np.int32)
     data = np.empty(5 * m_u)
     indices = np.empty(5 * m_u, dtype=np.int32)
-    rhs = np.empty(m_u)
-    base = np.zeros(n)
-    for k in range(n):
-        if not sink[k]:
-            base[k] = h_start[k] + dt * q[k]
     pos = 0
     for k in range(n):
         u_k = unknown[k]
         if u_k < 0:
             continue
         cells[u_k] = k
-        rhs[u_k] = base[k]
         indptr[u_k] = pos
         row, col = k // n_cols, k % n_cols
         # the faces of cell k: below (k - n_cols is its left), left (k - 1), right, above
@@ -1234,7 +1284,111 @@ def _picard_system(h_start, h_lag, b, c, q, sink, left, right, n_rows, n_cols, d
                 data[pos], indices[pos] = to_right[f], unknown[k + n_cols]
                 pos += 1
     indptr[m_u] = pos
-    return cells, data[:pos], indices[:pos], indptr, rhs, base, kf, speed
+    return cells, data[:pos], indices[:pos], indptr
+
+
+@nb.njit(**JIT)
+def _potential_system(kf, sink, left, right, n_rows, n_cols, a_dt):
+    """The weighted Laplacian ``sum_f a_dt K_f (phi_k - phi_nb)`` of :func:`loop_free_volumes`.
+
+    The unknowns are the cells, sinks excepted, that a face with ``K_f > 0`` touches; a sink
+    neighbour holds ``phi = 0``. In each group of cells joined by such faces that touches no
+    sink, its first cell is held at ``phi = 0`` too (the Laplacian of a closed group is
+    singular; its volumes sum to zero, so the held cell's balance follows from the others').
+    Returns ``(cells, data, indices, indptr)`` as :func:`_csc_matrix`.
+    """
+    n = n_rows * n_cols
+    nf = left.shape[0]
+    n_xf = n_rows * (n_cols - 1)
+    diag = np.zeros(n)
+    off = np.zeros(nf)
+    unknown = np.full(n, -1, dtype=np.int64)
+    for f in range(nf):
+        if kf[f] > 0.0:
+            w = a_dt * kf[f]
+            diag[left[f]] += w
+            diag[right[f]] += w
+            off[f] = -w
+            if not sink[left[f]]:
+                unknown[left[f]] = 0
+            if not sink[right[f]]:
+                unknown[right[f]] = 0
+    # the groups (breadth first over the faces with K_f > 0)
+    seen = np.zeros(n, dtype=np.bool_)
+    queue = np.empty(n, dtype=np.int64)
+    faces = np.empty(4, dtype=np.int64)
+    for start in range(n):
+        if unknown[start] < 0 or seen[start]:
+            continue
+        seen[start] = True
+        queue[0] = start
+        head, tail = 0, 1
+        open_group = False
+        while head < tail:
+            k = queue[head]
+            head += 1
+            row, col = k // n_cols, k % n_cols
+            nb_f = 0
+            if row > 0:
+                faces[nb_f] = n_xf + (row - 1) * n_cols + col
+                nb_f += 1
+            if col > 0:
+                faces[nb_f] = row * (n_cols - 1) + col - 1
+                nb_f += 1
+            if col < n_cols - 1:
+                faces[nb_f] = row * (n_cols - 1) + col
+                nb_f += 1
+            if row < n_rows - 1:
+                faces[nb_f] = n_xf + row * n_cols + col
+                nb_f += 1
+            for m in range(nb_f):
+                f = faces[m]
+                if kf[f] <= 0.0:
+                    continue
+                other = right[f] if left[f] == k else left[f]
+                if sink[other]:
+                    open_group = True
+                elif not seen[other]:
+                    seen[other] = True
+                    queue[tail] = other
+                    tail += 1
+        if not open_group:
+            unknown[start] = -1
+    return _csc_matrix(unknown, diag, off, off, kf, n_cols)
+
+
+#: The smallest face mobility, as a share of the largest, that :func:`loop_free_volumes` lets
+#: carry lava.
+POTENTIAL_CUT = 1.0e-10
+
+
+def loop_free_volumes(op, kf, change, dt):
+    """Face volumes (m3) that take each cell's lava by ``change`` (m), as a gradient flow.
+
+    ``moved_f = dt K_f (phi_L - phi_R)`` with ``sum_f dt K_f (phi_k - phi_nb) / dx^2 =
+    change_k`` (the lava a cell gives, start and supply less end) for every cell a face with
+    ``K_f > 0`` (m3 s-1, per face) touches: the flux of a potential weighted by the faces'
+    mobilities, as the lubrication flux ``-K grad S`` is. Any set of face volumes with the
+    same divergence takes the heights from start to end; this one holds no loop, through
+    which a linearised step's volumes can circulate (:func:`advance_picard`). One sparse LU.
+    """
+    nr, nc = op.shape
+    a_dt = dt * op.inv_dx2
+    # a face of a mobility below POTENTIAL_CUT of the largest carries nothing here: it would
+    # join groups through weights lost to round-off beside the others (a singular factor)
+    kf = np.where(kf > POTENTIAL_CUT * float(kf.max(initial=0.0)), kf, 0.0)
+    cells, data, indices, indptr = _potential_system(
+        kf, op.sink, op.left, op.right, nr, nc, a_dt
+    )  # fmt: skip
+    phi = np.zeros(nr * nc)
+    if cells.size:
+        a = sp.csc_matrix((data, indices, indptr), shape=(cells.size, cells.size))
+        lu = spla.splu(
+            a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
+            options={"SymmetricMode": True},
+        )  # fmt: skip
+        phi[cells] = lu.solve(change[cells])
+    return _face_volumes(phi, kf, np.zeros_like(kf), op.left, op.right, dt)
 
 
 @nb.njit(**JIT)
@@ -1249,7 +1403,7 @@ def _face_volumes(h, kf, speed, left, right, dt):
     return moved
 
 
-def picard_solve(op, h_start, h_lag, dt):
+def picard_solve(op, h_start, h_lag, dt, with_mobility=False):
     """Backward Euler with the face mobilities and bed velocities frozen at ``h_lag``.
 
     ``h - dt (div(K_f grad h) - div(u h)) = h_0 + dt q`` with ``K_f = K_f(h_lag)`` and the
@@ -1275,11 +1429,13 @@ def picard_solve(op, h_start, h_lag, dt):
             options={"SymmetricMode": True},
         )  # fmt: skip
         h[cells] = np.maximum(lu.solve(rhs), 0.0)  # round-off below zero
+    if with_mobility:
+        return h, _face_volumes(h, kf, speed, op.left, op.right, dt), kf
     return h, _face_volumes(h, kf, speed, op.left, op.right, dt)
 
 
 def advance_picard(op, h_start, dt):
-    """One linearly implicit step on ``dh/dt = F(h)`` from ``h_start`` (flattened): two solves.
+    """One linearly implicit step on ``dh/dt = F(h)`` from ``h_start`` (flattened): three solves.
 
     The predictor is backward Euler with the mobilities of the step's start
     (:func:`picard_solve` at ``K_f(h_0)``), the corrector the same with the mobilities of the
@@ -1295,13 +1451,23 @@ def advance_picard(op, h_start, dt):
     farther shows as a difference between predictor and corrector; that difference, like the
     local error of backward Euler of order ``dt^2``, is the error estimate (filtered and normed
     as in :func:`advance`).
+
+    The faces' volumes returned for the particles (:func:`transport`) are not the corrector's
+    own but :func:`loop_free_volumes` of its mobilities and the cells' change: the same heights
+    at the end, through a gradient flow as the lubrication flux is. The corrector's flux,
+    diffusion at the new heights plus advection at the frozen ones, is not a gradient where the
+    two levels differ: around a pile that drains within the step it circulates (5 x 10^3 m3
+    round a 2 x 2 block of the ten-day scene holding 6 m), and the particles, carried round,
+    gathered in crowds of hundreds in one cell (a 276 m deposit where the grid solved 16 m).
     """
     keep = ~op.sink
     hp, _ = picard_solve(op, h_start, h_start, dt)
-    hc, moved = picard_solve(op, h_start, np.maximum(h_start, hp), dt)
+    hc, _, kf = picard_solve(op, h_start, np.maximum(h_start, hp), dt, with_mobility=True)
+    supplied = np.where(keep, h_start + dt * op.q, 0.0)
+    moved = loop_free_volumes(op, kf, supplied - hc, dt)
     diff = np.where(keep, hc - hp, 0.0).reshape(op.shape)
     for _ in range(ERROR_SMOOTHING_PASSES):
         diff = _box_sum(diff) / 9.0
     volume = max(float(np.sum(h_start[keep])) + dt * float(np.sum(op.q[keep])), 1e-30)
     err = float(np.sum(np.abs(diff))) / volume
-    return StageResult(hc.reshape(op.shape), moved, err, 2, 2, 0.0, False, 0.0)
+    return StageResult(hc.reshape(op.shape), moved, err, 2, 3, 0.0, False, 0.0)

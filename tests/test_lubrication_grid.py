@@ -419,7 +419,10 @@ def test_picard_solve_is_backward_euler_of_the_frozen_flux_split():
     plus the supply minus the divergence of the returned face volumes (conservation), and
     each face volume is ``dt (K_f (h_L - h_R) + u h_donor)`` at the new heights with ``K_f``
     from the operator's own face mobility at ``h_lag`` (:meth:`LubricationGrid._face_mobility`)
-    and ``u = K_f |b_L - b_R| / h_lag(donor)``, transcribed here face by face."""
+    and ``u = K_f |b_L - b_R| / h_lag(donor)``, or, where the bed falls towards the cell the
+    lagged surface rises to, ``dt K_f (S_L - S_R) / (h_L - h_R) (h_L - h_R)`` at the lagged
+    differences and the new heights, and nothing where the lagged surface is level,
+    transcribed here face by face."""
     rng = np.random.default_rng(11)
     nr, nc = 7, 9
     bed = rng.uniform(0.0, 2.0, (nr, nc))
@@ -435,12 +438,23 @@ def test_picard_solve_is_backward_euler_of_the_frozen_flux_split():
     h, moved = lg.picard_solve(op, h0, lag, dt)
     kf = op._face_mobility(np.where(op.sink, 0.0, lag))[0]
     expected = np.empty_like(moved)
+    against = 0
     for f, (i, j) in enumerate(zip(op.left, op.right)):
         db = op.b[i] - op.b[j]
+        dh = lag[i] - lag[j]
+        ratio = (dh + db) / dh if db != 0.0 and dh != 0.0 else 1.0
+        if abs(ratio) <= 1e-9:
+            expected[f] = 0.0
+            continue
+        if 0.0 < ratio < 1.0:
+            against += 1
+            expected[f] = dt * kf[f] * ratio * (h[i] - h[j])
+            continue
         donor = i if db >= 0.0 else j
         h_d = lag[donor] if lag[donor] > 0.0 else max(lag[i], lag[j])
         u = kf[f] * abs(db) / h_d if kf[f] > 0.0 else 0.0
         expected[f] = dt * (kf[f] * (h[i] - h[j]) + u * h[donor] * (1.0 if donor == i else -1.0))
+    assert against > 5  # the window holds faces of both kinds
     np.testing.assert_allclose(moved, expected, rtol=1e-12, atol=1e-15)
     div = np.zeros(nr * nc)
     np.add.at(div, op.left, moved)
@@ -450,6 +464,64 @@ def test_picard_solve_is_backward_euler_of_the_frozen_flux_split():
         h[keep], (h0 + dt * op.q - div * op.inv_dx2)[keep], rtol=1e-10, atol=1e-12
     )
     assert h.min() >= 0.0 and h[0] == 0.0
+
+
+def test_picard_lava_against_a_rising_slope_by_hand():
+    """Two cells, the bed rising by ``db`` to the right, a thick column ``a`` on the left and a
+    film ``e`` on the right under the lower surface: the face's flux ``K_f (S_L - S_R)`` is a
+    diffusion of ``h`` with the weight ``K_f (S_L - S_R) / (h_L - h_R)``, and backward Euler with
+    it frozen is ``h = ((1 + w) a + w e, w a + (1 + w) e) / (1 + 2 w)``. Split into a diffusion and
+    an advection from the film, the face's velocity was ``K_f db / e``: the film passed on
+    ``a / e`` times what it held."""
+    a, e, db, c, dt = 2.0, 1.0e-3, 1.5, 0.3, 0.7
+    op = _op((1, 2), bed=np.array([[0.0, db]]), coef=c)
+    h0 = np.array([a, e])
+    h, moved = lg.picard_solve(op, h0, h0, dt)
+    kf = op._face_mobility(h0)[0][0]
+    w = dt * kf * ((a - db - e) / (a - e))
+    np.testing.assert_allclose(h, np.array([(1 + w) * a + w * e, w * a + (1 + w) * e]) / (1 + 2 * w),
+                               rtol=1e-13)  # fmt: skip
+    assert moved[0] == pytest.approx(h[1] - e, rel=1e-12)
+
+
+def test_loop_free_volumes_take_the_same_change_through_a_gradient_flow():
+    """On a window with random mobilities (some faces closed), a sink and a change made by
+    random, circulating face volumes: the returned volumes have the same divergence, are a
+    gradient (``moved / (dt K_f)`` sums to zero round every 2 x 2 block of open faces) and
+    carry nothing through a closed face. On flat ground the Picard corrector's own volumes
+    are such a flow already, and they come back unchanged."""
+    rng = np.random.default_rng(5)
+    nr, nc, dt = 6, 8, 3.0
+    sink = np.zeros((nr, nc), dtype=bool)
+    sink[0, -1] = True
+    op = _op((nr, nc), sink=sink)
+    nf = op.left.size
+    kf = rng.uniform(0.1, 2.0, nf) * (rng.random(nf) < 0.9)
+    circulating = rng.normal(0.0, 1.0, nf) * (kf > 0.0)
+    div = np.zeros(nr * nc)
+    np.add.at(div, op.left, circulating)
+    np.add.at(div, op.right, -circulating)
+    change = np.where(op.sink, 0.0, div * op.inv_dx2)
+    moved = lg.loop_free_volumes(op, kf, change, dt)
+    got = np.zeros(nr * nc)
+    np.add.at(got, op.left, moved)
+    np.add.at(got, op.right, -moved)
+    keep = ~op.sink
+    np.testing.assert_allclose((got * op.inv_dx2)[keep], change[keep], atol=1e-10)
+    assert np.all(moved[kf == 0.0] == 0.0)
+    phi_diff = np.where(kf > 0.0, moved / (dt * np.where(kf > 0.0, kf, 1.0)), np.nan)
+    fx, fy = lg.face_fields(op, phi_diff)
+    loops = fx[:-1, 1:-1] + fy[1:-1, 1:] - fx[1:, 1:-1] - fy[1:-1, :-1]
+    open_loops = loops[np.isfinite(loops)]
+    assert open_loops.size > 10
+    np.testing.assert_allclose(open_loops, 0.0, atol=1e-10)
+    # flat ground: the corrector's volumes are the gradient flow of its mobilities
+    h0 = np.where(rng.random(nr * nc) < 0.5, rng.uniform(0.2, 1.0, nr * nc), 0.0) * keep.ravel()
+    hp = lg.picard_solve(op, h0, h0, dt)[0]
+    hc, own, kfc = lg.picard_solve(op, h0, np.maximum(h0, hp), dt, with_mobility=True)
+    np.testing.assert_allclose(lg.advance_picard(op, h0, dt).moved, own, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(lg.loop_free_volumes(op, kfc, np.where(keep.ravel(), h0 - hc, 0.0), dt),
+                               own, rtol=1e-9, atol=1e-12)  # fmt: skip
 
 
 def test_picard_keeps_a_lake_at_rest_and_the_lava_positive():
