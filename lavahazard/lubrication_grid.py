@@ -1292,14 +1292,15 @@ def _potential_system(kf, sink, left, right, n_rows, n_cols, a_dt):
     """The weighted Laplacian ``sum_f a_dt K_f (phi_k - phi_nb)`` of :func:`loop_free_volumes`.
 
     The unknowns are the cells, sinks excepted, that a face with ``K_f > 0`` touches; a sink
-    neighbour holds ``phi = 0``. In each group of cells joined by such faces that touches no
-    sink, its first cell is held at ``phi = 0`` too (the Laplacian of a closed group is
-    singular; its volumes sum to zero, so the held cell's balance follows from the others').
+    neighbour holds ``phi = 0``. The diagonal is raised by :data:`POTENTIAL_SHIFT` of itself:
+    the Laplacian of a group of cells that touches no sink is singular (its volumes sum to
+    zero, so only the level of its ``phi``, which moves nothing, is left to the shift), and a
+    group joined to the rest through faces of mobility below round-off of its own is singular
+    in floating point (thin front faces of 10^-90 beside 500 m3 s-1 on the ten-day scene).
     Returns ``(cells, data, indices, indptr)`` as :func:`_csc_matrix`.
     """
     n = n_rows * n_cols
     nf = left.shape[0]
-    n_xf = n_rows * (n_cols - 1)
     diag = np.zeros(n)
     off = np.zeros(nf)
     unknown = np.full(n, -1, dtype=np.int64)
@@ -1313,53 +1314,14 @@ def _potential_system(kf, sink, left, right, n_rows, n_cols, a_dt):
                 unknown[left[f]] = 0
             if not sink[right[f]]:
                 unknown[right[f]] = 0
-    # the groups (breadth first over the faces with K_f > 0)
-    seen = np.zeros(n, dtype=np.bool_)
-    queue = np.empty(n, dtype=np.int64)
-    faces = np.empty(4, dtype=np.int64)
-    for start in range(n):
-        if unknown[start] < 0 or seen[start]:
-            continue
-        seen[start] = True
-        queue[0] = start
-        head, tail = 0, 1
-        open_group = False
-        while head < tail:
-            k = queue[head]
-            head += 1
-            row, col = k // n_cols, k % n_cols
-            nb_f = 0
-            if row > 0:
-                faces[nb_f] = n_xf + (row - 1) * n_cols + col
-                nb_f += 1
-            if col > 0:
-                faces[nb_f] = row * (n_cols - 1) + col - 1
-                nb_f += 1
-            if col < n_cols - 1:
-                faces[nb_f] = row * (n_cols - 1) + col
-                nb_f += 1
-            if row < n_rows - 1:
-                faces[nb_f] = n_xf + row * n_cols + col
-                nb_f += 1
-            for m in range(nb_f):
-                f = faces[m]
-                if kf[f] <= 0.0:
-                    continue
-                other = right[f] if left[f] == k else left[f]
-                if sink[other]:
-                    open_group = True
-                elif not seen[other]:
-                    seen[other] = True
-                    queue[tail] = other
-                    tail += 1
-        if not open_group:
-            unknown[start] = -1
+    for k in range(n):
+        diag[k] *= 1.0 + POTENTIAL_SHIFT
     return _csc_matrix(unknown, diag, off, off, kf, n_cols)
 
 
-#: The smallest face mobility, as a share of the largest, that :func:`loop_free_volumes` lets
-#: carry lava.
-POTENTIAL_CUT = 1.0e-10
+#: The relative shift of the diagonal of :func:`loop_free_volumes`' Laplacian
+#: (:func:`_potential_system`), whose error one step of iterative refinement takes out.
+POTENTIAL_SHIFT = 1.0e-12
 
 
 def loop_free_volumes(op, kf, change, dt):
@@ -1374,9 +1336,6 @@ def loop_free_volumes(op, kf, change, dt):
     """
     nr, nc = op.shape
     a_dt = dt * op.inv_dx2
-    # a face of a mobility below POTENTIAL_CUT of the largest carries nothing here: it would
-    # join groups through weights lost to round-off beside the others (a singular factor)
-    kf = np.where(kf > POTENTIAL_CUT * float(kf.max(initial=0.0)), kf, 0.0)
     cells, data, indices, indptr = _potential_system(
         kf, op.sink, op.left, op.right, nr, nc, a_dt
     )  # fmt: skip
@@ -1388,6 +1347,11 @@ def loop_free_volumes(op, kf, change, dt):
             options={"SymmetricMode": True},
         )  # fmt: skip
         phi[cells] = lu.solve(change[cells])
+        # one step of iterative refinement takes out the diagonal shift's error
+        moved = _face_volumes(phi, kf, np.zeros_like(kf), op.left, op.right, dt)
+        n = nr * nc
+        given = np.bincount(op.left, moved, n) - np.bincount(op.right, moved, n)
+        phi[cells] += lu.solve(change[cells] - given[cells] * op.inv_dx2)
     return _face_volumes(phi, kf, np.zeros_like(kf), op.left, op.right, dt)
 
 

@@ -686,7 +686,7 @@ class SPHSolver:
         # the new particles follow the supply with the median kernel (Newton) or one cell's
         # (Picard): a kernel over the vent averages a flow diverging from it to nothing, and
         # the step's eruption stays on the vent. Constant flux, 10 m3/s, 4 m, 1800 s, lava within
-        # 10 m of the vent: explicit Euler 630.2 m3, Picard 637.1 m3, Newton 630.3 m3 (the case
+        # 10 m of the vent: explicit Euler 630.2 m3, Picard 679.3 m3, Newton 630.3 m3 (the case
         # of tests/validation/test_implicit.py).
         follow = cell if picard else float(np.median(rad))
         self._grid_last = (op, res.moved, h_start, h_end, follow, paths)

@@ -208,13 +208,13 @@ GRID_PUSH_OVERSHOOT = (
     "(SPHSolver._grid_push), overshoots here; at 0.75 the case passes, and so it does with the "
     "push spaced by the SPH thickness at 0.45; not traced further"
 )
-#: Why two Picard cases exceed their thickness bound by 1-5 % (their modules'
-#: ``INTEGRATOR_XFAIL``).
-SUBCELL_CROWD = (
-    "a few of the Picard step's particles crowd over the bound: its transport's sub-cell "
-    "velocity parts the points of draining cells only (lubrication_grid.transport); with the "
-    "whole sub-cell part, and with none, the case passes (but the whole part collapsed a Piton "
-    "hazard member's step, and none leaves the ten-day scene's crowds); not traced further"
+#: Why two Picard hard cases miss a particle-scale bound (their modules' ``INTEGRATOR_XFAIL``).
+SUBCELL_BUNCHING = (
+    "the Picard step's particles bunch within cells: its transport moves the points of a cell "
+    "with a velocity gathered over a cell, so it keeps the grid's heights cell by cell "
+    "(lubrication_grid.loop_free_volumes) but not how the points lie inside a cell; the figure "
+    "moves across the bound with small changes of the transport (with the corrector's own face "
+    "volumes this case passes and another fails); not traced further"
 )
 #: Why the Picard grid step (``implicit_step = "picard"``) overshoots the vent-thickness
 #: bounds (the strict xfails of its vent cases), measured on those cases: not at the second

@@ -7,7 +7,6 @@ import pytest
 from stability_invariants import (
     DENSITY,
     GRAVITY,
-    SUBCELL_CROWD,
     physical_speed_bound,
     run_case,
     scene,
@@ -38,9 +37,6 @@ INTEGRATOR_XFAIL = {
     ("test_lake_at_rest[fixed-l-ci]", "picard"): (
         "ripple 2.6e-1 of the lake's depth against 1e-2, residual speed 4.5e-3 U against 1e-3 U: "
         "not levelled, as with the Newton grid step"
-    ),
-    ("test_pit_fills_and_overflows[ci]", "picard"): (
-        "thickness 5.255 m at t = 308.7 s (step 10) against the bound 5.022 m: " + SUBCELL_CROWD
     ),
     ("test_lake_at_rest[fixed-l-ci]", "implicit"): (
         "ripple 1.7e-1 of the lake's depth against 1e-2 (residual speed 8.6e-4 U, within its "
