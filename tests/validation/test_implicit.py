@@ -433,3 +433,44 @@ def test_grid_implicit_holds_no_column_at_a_cold_front_on_a_break_of_slope(step)
     largest, s = _cone_foot("implicit", step)
     assert np.hypot(s.x - 800.0, s.y - 800.0).max() > 520.0
     assert largest <= 2.0 * _cone_foot_explicit()
+
+
+def test_picard_particles_hold_the_heights_the_grid_solved(monkeypatch):
+    """Three days of the ten-day scene (the Picard step): after every step's transport, the
+    particles deposited on the grid (each over its kernel, as the next step deposits them)
+    reach at most three times the largest height the step solved.
+
+    Measured: at most 1.92 times (99th percentile 1.62). Following the corrector's own face
+    volumes, which circulate round piles draining within a step, the particles gathered in
+    crowds: up to 11.1 times (99th percentile 3.5) over the same three days, and deposits of
+    331 m in one 10 m cell over the ten days where the grid solved 31 m.
+    """
+    import lavahazard.lubrication_grid as lg
+    from lavahazard.solver import SPHSolver
+
+    sc = lh.Scenario.from_toml(ROOT / "scenarios" / "ten_day_eruption.toml").with_overrides(
+        ["run.duration=259200", "run.output_times=[]"]
+    )
+    assert sc.numerics.implicit_step == "picard"
+    ratios, volume = [], {}
+    transport, step = lg.transport, SPHSolver._implicit_grid
+
+    def stepped(self, dt_cap):
+        volume["v"] = self.volume
+        return step(self, dt_cap)
+
+    def moved(op, x, y, rad, faces, h_start, h_end, **kw):
+        nx, ny = transport(op, x, y, rad, faces, h_start, h_end, **kw)
+        if volume["v"].shape == x.shape:  # the step's particles, not the new ones following
+            g = op.grid
+            held = lg.deposit_kernel(nx, ny, rad, volume["v"] / g.dx**2, g.x0, g.y0, g.dx,
+                                     *op.shape, np.zeros(op.shape))  # fmt: skip
+            ratios.append(float(held.max()) / float(h_end.max()))
+        return nx, ny
+
+    monkeypatch.setattr(lg, "transport", moved)
+    monkeypatch.setattr(SPHSolver, "_implicit_grid", stepped)
+    ds = lh.simulate(sc)
+    assert ds.attrs["volume_error"] <= 1e-12
+    assert len(ratios) > 500
+    assert max(ratios) <= 3.0
