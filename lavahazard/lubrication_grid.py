@@ -1420,7 +1420,7 @@ def advance_picard(op, h_start, dt):
     own but :func:`loop_free_volumes` of its mobilities and the cells' change: the same heights
     at the end, through a gradient flow as the lubrication flux is. The corrector's flux,
     diffusion at the new heights plus advection at the frozen ones, is not a gradient where the
-    two levels differ: around a pile that drains within the step it circulates (5 x 10^3 m3
+    two levels differ: around a pile that drains within the step it circulates (2-5 x 10^4 m3
     round a 2 x 2 block of the ten-day scene holding 6 m), and the particles, carried round,
     gathered in crowds of hundreds in one cell (a 276 m deposit where the grid solved 16 m).
     """
