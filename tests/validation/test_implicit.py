@@ -68,8 +68,8 @@ def test_implicit_constant_volume_front(step):
 @pytest.mark.parametrize(
     "step",
     _steps(
-        picard="Picard step: the front -3.49 % of Huppert's (the reference -1.67 %, "
-        "within the bound), but the centroid +1.74 % against the reference's -2.68 % "
+        picard="Picard step: the front -3.51 % of Huppert's (the reference -1.67 %, "
+        "within the bound), but the centroid +1.63 % against the reference's -2.68 % "
         "(bound 1.5 %): the first-order step carries the current's bulk ahead of it (the transport "
         "without its sub-cell velocity: -1.38 % and +1.46 %)",
     ),
@@ -187,7 +187,7 @@ def test_grid_implicit_vent_holds_what_explicit_steps_hold(spacing, duration, st
 @pytest.mark.parametrize(
     "step",
     _steps(
-        picard="Picard step: median step 19.4 min l^2/D, below 20 (the first-order "
+        picard="Picard step: median step 18.8 min l^2/D, below 20 (the first-order "
         "estimate is larger than SDIRK2's at the same step)",
     ),
 )
