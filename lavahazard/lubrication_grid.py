@@ -535,16 +535,8 @@ class LubricationGrid:
         new_index = np.full(cells.size, -1, dtype=np.int32)
         new_index[idx] = np.arange(idx.size, dtype=np.int32)
         data, indices, indptr = _csc_submatrix(a.data, a.indices, a.indptr, idx, new_index)
-        sub = sp.csc_matrix((data, indices, indptr), shape=(idx.size, idx.size))
-        # the pattern is symmetric and the matrix near diagonally dominant: a symmetric minimum
-        # degree ordering and a diagonal pivot unless it is below a tenth of its column's
-        # largest entry (SuperLU's symmetric mode; 1.6 ms against COLAMD's 2.0 ms for the
-        # ~550-cell systems of the ten-day scene, docs/performance.md)
-        lu = spla.splu(
-            sub, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
-            options={"SymmetricMode": True},
-        )  # fmt: skip
-        return NewtonFactor(cells, idx, a_dt, lu)
+        # the pattern is symmetric and the matrix near diagonally dominant (_csc_lu)
+        return NewtonFactor(cells, idx, a_dt, _csc_lu(data, indices, indptr))
 
     def solve_stage(
         self, h_start, rhs, a_dt, tol=1e-10, max_iter=80, continuation=3, factor=None,
@@ -1340,19 +1332,18 @@ def loop_free_volumes(op, kf, change, dt):
         kf, op.sink, op.left, op.right, nr, nc, a_dt
     )  # fmt: skip
     phi = np.zeros(nr * nc)
+    no_advection = np.zeros_like(kf)
     if cells.size:
-        a = sp.csc_matrix((data, indices, indptr), shape=(cells.size, cells.size))
-        lu = spla.splu(
-            a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
-            options={"SymmetricMode": True},
-        )  # fmt: skip
+        lu = _csc_lu(data, indices, indptr)
         phi[cells] = lu.solve(change[cells])
-        # one step of iterative refinement takes out the diagonal shift's error
-        moved = _face_volumes(phi, kf, np.zeros_like(kf), op.left, op.right, dt)
+        # one step of iterative refinement takes out the diagonal shift's error (the residual
+        # summed as here: in _divergence's order its round-off alone takes the chaotic ten-day
+        # scene to another footprint, 53.5 against 63.3 ha)
+        moved = _face_volumes(phi, kf, no_advection, op.left, op.right, dt)
         n = nr * nc
         given = np.bincount(op.left, moved, n) - np.bincount(op.right, moved, n)
         phi[cells] += lu.solve(change[cells] - given[cells] * op.inv_dx2)
-    return _face_volumes(phi, kf, np.zeros_like(kf), op.left, op.right, dt)
+    return _face_volumes(phi, kf, no_advection, op.left, op.right, dt)
 
 
 @nb.njit(**JIT)
@@ -1367,7 +1358,7 @@ def _face_volumes(h, kf, speed, left, right, dt):
     return moved
 
 
-def picard_solve(op, h_start, h_lag, dt, with_mobility=False):
+def picard_solve(op, h_start, h_lag, dt):
     """Backward Euler with the face mobilities and bed velocities frozen at ``h_lag``.
 
     ``h - dt (div(K_f grad h) - div(u h)) = h_0 + dt q`` with ``K_f = K_f(h_lag)`` and the
@@ -1380,22 +1371,33 @@ def picard_solve(op, h_start, h_lag, dt, with_mobility=False):
     Returns ``(h, moved)``: end heights (flattened) and ``moved`` per face
     (:meth:`LubricationGrid.fluxes` units times s, for :func:`transport`).
     """
+    h, kf, speed = _picard_heights(op, h_start, h_lag, dt)
+    return h, _face_volumes(h, kf, speed, op.left, op.right, dt)
+
+
+def _picard_heights(op, h_start, h_lag, dt):
+    """The end heights of :func:`picard_solve`, with each face's frozen ``K_f`` and ``u``."""
     nr, nc = op.shape
     cells, data, indices, indptr, rhs, h, kf, speed = _picard_system(
         h_start, h_lag, op.b, op.c, op.q, op.sink, op.left, op.right, nr, nc, dt, op.inv_dx2
     )
-    m_u = cells.size
-    if m_u:
-        a = sp.csc_matrix((data, indices, indptr), shape=(m_u, m_u))
-        # a symmetric minimum degree ordering on the symmetric pattern (as in factorise)
-        lu = spla.splu(
-            a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
-            options={"SymmetricMode": True},
-        )  # fmt: skip
-        h[cells] = np.maximum(lu.solve(rhs), 0.0)  # round-off below zero
-    if with_mobility:
-        return h, _face_volumes(h, kf, speed, op.left, op.right, dt), kf
-    return h, _face_volumes(h, kf, speed, op.left, op.right, dt)
+    if cells.size:
+        h[cells] = np.maximum(_csc_lu(data, indices, indptr).solve(rhs), 0.0)  # round-off
+    return h, kf, speed
+
+
+def _csc_lu(data, indices, indptr):
+    """SuperLU of the square CSC matrix given by its arrays, whose pattern is symmetric.
+
+    A symmetric minimum degree ordering on the pattern and a diagonal pivot unless it is below a
+    tenth of its column's largest entry (SuperLU's symmetric mode; 1.6 ms against COLAMD's
+    2.0 ms for the ~550-cell systems of the ten-day scene, docs/performance.md).
+    """
+    m = indptr.shape[0] - 1
+    return spla.splu(
+        sp.csc_matrix((data, indices, indptr), shape=(m, m)), permc_spec="MMD_AT_PLUS_A",
+        diag_pivot_thresh=0.1, options={"SymmetricMode": True},
+    )  # fmt: skip
 
 
 def advance_picard(op, h_start, dt):
@@ -1425,8 +1427,8 @@ def advance_picard(op, h_start, dt):
     gathered in crowds of hundreds in one cell (a 276 m deposit where the grid solved 16 m).
     """
     keep = ~op.sink
-    hp, _ = picard_solve(op, h_start, h_start, dt)
-    hc, _, kf = picard_solve(op, h_start, np.maximum(h_start, hp), dt, with_mobility=True)
+    hp = _picard_heights(op, h_start, h_start, dt)[0]
+    hc, kf, _ = _picard_heights(op, h_start, np.maximum(h_start, hp), dt)
     supplied = np.where(keep, h_start + dt * op.q, 0.0)
     moved = loop_free_volumes(op, kf, supplied - hc, dt)
     diff = np.where(keep, hc - hp, 0.0).reshape(op.shape)

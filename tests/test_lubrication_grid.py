@@ -518,7 +518,8 @@ def test_loop_free_volumes_take_the_same_change_through_a_gradient_flow():
     # flat ground: the corrector's volumes are the gradient flow of its mobilities
     h0 = np.where(rng.random(nr * nc) < 0.5, rng.uniform(0.2, 1.0, nr * nc), 0.0) * keep.ravel()
     hp = lg.picard_solve(op, h0, h0, dt)[0]
-    hc, own, kfc = lg.picard_solve(op, h0, np.maximum(h0, hp), dt, with_mobility=True)
+    hc, own = lg.picard_solve(op, h0, np.maximum(h0, hp), dt)
+    kfc = lg._picard_heights(op, h0, np.maximum(h0, hp), dt)[1]
     np.testing.assert_allclose(lg.advance_picard(op, h0, dt).moved, own, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(lg.loop_free_volumes(op, kfc, np.where(keep.ravel(), h0 - hc, 0.0), dt),
                                own, rtol=1e-9, atol=1e-12)  # fmt: skip
