@@ -406,13 +406,16 @@ class SPHSolver:
         if grid and self.n:
             # the grid solve feeds the vents' supply in and new particles follow it
             return math.inf
-        q = max((v.rate(self.t) for v in self.emitter.vents), default=0.0)
         # The grid solve's first step, with no lava yet to solve for, emits one particle per
         # vent as the explicit integrators do: the particles of a step with no solve stay where
         # they are born, and emit_per_step of them piled 7.4 m of lava on a 5 m vent (the cliff
-        # hard case, tests/stability) where its steady current is 4.7 m thick.
+        # hard case, tests/stability) where its steady current is 4.7 m thick. The step is the
+        # time the curve takes to erupt them, not their volume over the rate at its start,
+        # which is unbounded on a curve that opens at zero rate (the whole stretch to the next
+        # record in one step, all its lava born on the vent).
         k = nm.emit_per_step if nm.integrator == "implicit" and not grid else 1
-        return k * self.emitter.particle_volume / q if q > 0.0 else math.inf
+        volume = k * self.emitter.particle_volume
+        return min((v.time_to_volume(self.t, volume) for v in self.emitter.vents), default=math.inf)
 
     def _track_reynolds(self, ux, uy, mob):
         """Keep the largest reduced Reynolds number of the lubrication law, and where it was.

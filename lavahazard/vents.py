@@ -93,6 +93,15 @@ class Vent:
         """Erupted volume (m3) between ``t0`` and ``t1`` (s): the exact integral of ``Q``."""
         return float(_emission.volume_between(self.times, self.rates, float(t0), float(t1)))
 
+    def time_to_volume(self, t: float, volume: float) -> float:
+        """Shortest time (s) after ``t`` (s) in which the vent erupts ``volume`` (m3); inf if never.
+
+        :func:`lavahazard.sph.emission.time_to_volume`.
+        """
+        return float(
+            _emission.time_to_volume(self.times, self.rates, float(t), float(volume))
+        )
+
     def erupts_after(self, t: float) -> bool:
         """True if the vent still erupts some volume after time ``t`` (s)."""
         return bool(_emission.erupts_after(self.times, self.rates, float(t)))

@@ -28,6 +28,9 @@ def _plane_scenario(**over):
         "numerics": {"particle_spacing": 2.5},
     }
     for key, value in over.items():
+        if "." not in key:  # a whole section
+            data[key] = value
+            continue
         section, name = key.split(".")
         data[section][name] = value
     return lh.Scenario.from_dict(data)
@@ -198,3 +201,35 @@ def test_maps_with_a_non_finite_value_are_not_handed_on():
         r"\(5\.00, 10\.00\) m \(1 values\) at t = 10 s",
     ):
         check_finite_maps({**good, "lava_thickness_snapshots": snaps}, x, y, 10.0)
+
+
+@pytest.mark.parametrize(
+    "numerics",
+    [
+        {"integrator": "euler"},
+        {"integrator": "implicit", "implicit_solve": "grid", "implicit_step": "picard"},
+        {"integrator": "implicit", "implicit_solve": "particles"},
+    ],
+    ids=["euler", "implicit-picard", "implicit-particles"],
+)
+def test_a_curve_opening_at_zero_rate_erupts_particle_by_particle(numerics):
+    """An effusion curve that opens at zero rate, Q = 5 m3/s t / 3600 s: the first particle of
+    ``V`` m3 is due at ``sqrt(2 V 3600 s / 5 m3/s)`` (the integral of the ramp), and the first
+    step ends there with one particle (``emit_per_step`` with the particle solve), however far
+    the next record lies, rather than at the record with all the lava erupted till then born
+    on the vent."""
+    from lavahazard.simulation import build_solver
+
+    sc = _plane_scenario(**{
+        "run.duration": 3600.0, "run.output_times": [],
+        "vents": [{"x": 40.0, "y": 100.0, "radius": 5.0,
+                   "effusion_curve": [[0.0, 0.0], [3600.0, 5.0]]}],
+        "numerics": {"particle_spacing": 2.5, **numerics},
+    })  # fmt: skip
+    solver, _, _ = build_solver(sc)
+    solver.prepare()
+    vp = solver.emitter.particle_volume
+    k = solver.numerics.emit_per_step if numerics.get("implicit_solve") == "particles" else 1
+    dt = solver.step(3600.0)
+    assert dt == pytest.approx(np.sqrt(2.0 * k * vp * 3600.0 / 5.0), rel=1e-9)
+    assert solver.n == k

@@ -94,6 +94,50 @@ def test_step_in_the_curve():
     assert up.erupts_after(5.0)
 
 
+@pytest.mark.parametrize(
+    ("t0", "volume", "expected"),
+    [
+        (0.0, 125.0, 5.0),  # the rising triangle: 0.5 * 10 m3/s2 * s^2 = 125 at s = 5
+        (0.0, 500.0, 10.0),  # to the knot
+        (0.0, 700.0, 12.0),  # the triangle and 2 s of plateau
+        (-100.0, 125.0, 105.0),  # nothing erupts before the first point
+        (35.0, 125.0, 5.0),  # the falling triangle to its end
+        (35.0, 93.75, 2.5),  # 50 * 2.5 - 0.5 * 10 * 2.5^2 on the falling side
+        (0.0, 3000.0, 40.0),  # the whole curve
+        (0.0, 3000.1, math.inf),  # more than it ever gives
+        (12.0, 0.0, 0.0),
+    ],
+)
+def test_time_to_volume_hand_values(t0, volume, expected):
+    v = Vent.from_curve(0.0, 0.0, 1.0, CURVE)
+    assert v.time_to_volume(t0, volume) == pytest.approx(expected, rel=1e-12, abs=1e-12)
+
+
+def test_time_to_volume_of_a_constant_rate_and_a_step():
+    c = Vent.constant(0.0, 0.0, 1.0, 2.5)
+    assert c.time_to_volume(3.0, 10.0) == pytest.approx(4.0, rel=1e-15)
+    assert c.time_to_volume(-2.0, 10.0) == pytest.approx(6.0, rel=1e-15)  # from t = 0 only
+    assert Vent.constant(0.0, 0.0, 1.0, 0.0).time_to_volume(0.0, 1.0) == math.inf
+    up = Vent.from_curve(0.0, 0.0, 1.0, [(0.0, 0.0), (10.0, 0.0), (10.0, 4.0), (20.0, 4.0)])
+    assert up.time_to_volume(0.0, 8.0) == pytest.approx(12.0, rel=1e-14)
+
+
+@settings(max_examples=100, deadline=None)
+@given(curves(), st.floats(-20.0, 300.0), st.floats(1e-3, 1.0))
+def test_time_to_volume_inverts_volume_between(curve, t0, share):
+    # the time found erupts the volume asked, and no shorter time does
+    v = Vent.from_curve(0.0, 0.0, 1.0, curve)
+    left = v.volume_between(t0, np.inf)
+    volume = share * left
+    dt = v.time_to_volume(t0, volume)
+    if left <= 0.0:
+        assert dt == 0.0
+        return
+    assert math.isfinite(dt)
+    assert v.volume_between(t0, t0 + dt) == pytest.approx(volume, rel=1e-9, abs=1e-9)
+    assert v.volume_between(t0, t0 + 0.999 * dt) < volume or dt == 0.0
+
+
 # --- emission counts -----------------------------------------------------------------
 
 

@@ -52,6 +52,44 @@ def volume_between(times, rates, t0, t1):
 
 
 @nb.njit(**JIT)
+def time_to_volume(times, rates, t0, volume):
+    """Shortest time (s) after ``t0`` (s) in which the curve erupts ``volume`` (m3); inf if never.
+
+    The inverse of :func:`volume_between` in its second time: on the segment where the running
+    volume reaches ``volume`` the rate is linear, ``q(s) = q_a + m s``, and the remainder
+    ``r = q_a s + m s^2 / 2`` is solved as ``s = 2 r / (q_a + sqrt(q_a^2 + 2 m r))`` (no
+    cancellation when ``m`` is small or negative). A curve that starts at zero rate so gives
+    the time of its first ``volume``, not the infinite ``volume / Q(t0)``.
+    """
+    if volume <= 0.0:
+        return 0.0
+    if math.isinf(times[-1]):
+        if rates[0] <= 0.0:
+            return np.inf
+        return max(times[0] - t0, 0.0) + volume / rates[0]
+    acc = 0.0
+    for k in range(times.shape[0] - 1):
+        ta = times[k]
+        tb = times[k + 1]
+        if tb <= t0 or not tb > ta:  # before t0, or a step in Q (no length)
+            continue
+        a = max(ta, t0)
+        span = tb - ta
+        qa = rates[k] + (rates[k + 1] - rates[k]) * ((a - ta) / span)
+        qb = rates[k + 1]
+        seg = 0.5 * (qa + qb) * (tb - a)
+        if acc + seg >= volume:
+            r = volume - acc
+            m = (qb - qa) / (tb - a)
+            disc = max(qa * qa + 2.0 * m * r, 0.0)
+            root = qa + math.sqrt(disc)
+            s = 2.0 * r / root if root > 0.0 else tb - a
+            return (a - t0) + min(s, tb - a)
+        acc += seg
+    return np.inf
+
+
+@nb.njit(**JIT)
 def rate_at(times, rates, t):
     """Effusion rate (m3 s-1) at time ``t`` (s)."""
     if t < times[0] or t > times[-1]:

@@ -32,7 +32,7 @@ from ..physics.viscosity import viscosity_at_temperature, yield_strength_at_temp
 from .conduction import conduct_steps
 from .density import column_thickness
 from .deposition import deposit_particles, freeze_into_terrain
-from .emission import emit_particles, erupts_after, rate_at, volume_between
+from .emission import emit_particles, erupts_after, time_to_volume, volume_between
 from .motion import (
     inertial_velocity,
     reduced_reynolds,
@@ -225,12 +225,13 @@ def _where(info, n, i, x, y, thickness):
 
 
 @nb.njit(**JIT)
-def _max_rate(vent_times, vent_rates, vent_offsets, t):
-    q = 0.0
+def emission_step(vent_times, vent_rates, vent_offsets, t, volume):
+    """Longest step (s) from ``t`` (s) in which no vent erupts more than ``volume`` (m3)."""
+    dt = np.inf
     for k in range(vent_offsets.shape[0] - 1):
         a, b = vent_offsets[k], vent_offsets[k + 1]
-        q = max(q, rate_at(vent_times[a:b], vent_rates[a:b], t))
-    return q
+        dt = min(dt, time_to_volume(vent_times[a:b], vent_rates[a:b], t, volume))
+    return dt
 
 
 @nb.njit(**JIT)
@@ -366,8 +367,7 @@ def advance(
             status = STEP_LIMIT
             break
         cap = max(t_end - t, min_cap)
-        q = _max_rate(vent_times, vent_rates, vent_offsets, t)
-        cap_e = min(cap, particle_volume / q if q > 0.0 else np.inf)
+        cap_e = min(cap, emission_step(vent_times, vent_rates, vent_offsets, t, particle_volume))
         if _candidates_short(
             t, cap_e, vent_times, vent_rates, vent_offsets, backlog, cand_next, cand_filled,
             particle_volume, info,
