@@ -1326,21 +1326,23 @@ def loop_free_volumes(op, kf, change, dt):
     same divergence takes the heights from start to end; this one holds no loop, through
     which a linearised step's volumes can circulate (:func:`advance_picard`). One sparse LU.
     """
-    nr, nc = op.shape
-    a_dt = dt * op.inv_dx2
-    cells, data, indices, indptr = _potential_system(
-        kf, op.sink, op.left, op.right, nr, nc, a_dt
+    cells, *csc = _potential_system(
+        kf, op.sink, op.left, op.right, *op.shape, dt * op.inv_dx2
     )  # fmt: skip
-    phi = np.zeros(nr * nc)
+    return _loop_free_solve(op, kf, cells, _csc_lu(*csc) if cells.size else None, change, dt)
+
+
+def _loop_free_solve(op, kf, cells, lu, change, dt):
+    """:func:`loop_free_volumes` from the factorised potential system ``lu`` of ``cells``."""
+    phi = np.zeros(op.shape[0] * op.shape[1])
     no_advection = np.zeros_like(kf)
     if cells.size:
-        lu = _csc_lu(data, indices, indptr)
         phi[cells] = lu.solve(change[cells])
         # one step of iterative refinement takes out the diagonal shift's error (the residual
         # summed as here: in _divergence's order its round-off alone takes the chaotic ten-day
         # scene to another footprint, 53.5 against 63.3 ha)
         moved = _face_volumes(phi, kf, no_advection, op.left, op.right, dt)
-        n = nr * nc
+        n = phi.shape[0]
         given = np.bincount(op.left, moved, n) - np.bincount(op.right, moved, n)
         phi[cells] += lu.solve(change[cells] - given[cells] * op.inv_dx2)
     return _face_volumes(phi, kf, no_advection, op.left, op.right, dt)
@@ -1377,13 +1379,17 @@ def picard_solve(op, h_start, h_lag, dt):
 
 def _picard_heights(op, h_start, h_lag, dt):
     """The end heights of :func:`picard_solve`, with each face's frozen ``K_f`` and ``u``."""
-    nr, nc = op.shape
-    cells, data, indices, indptr, rhs, h, kf, speed = _picard_system(
-        h_start, h_lag, op.b, op.c, op.q, op.sink, op.left, op.right, nr, nc, dt, op.inv_dx2
-    )
+    cells, *csc, rhs, h, kf, speed = _picard_assembly(op, h_start, h_lag, dt)
     if cells.size:
-        h[cells] = np.maximum(_csc_lu(data, indices, indptr).solve(rhs), 0.0)  # round-off
+        h[cells] = np.maximum(_csc_lu(*csc).solve(rhs), 0.0)  # round-off
     return h, kf, speed
+
+
+def _picard_assembly(op, h_start, h_lag, dt):
+    """:func:`_picard_system` of the operator ``op``."""
+    return _picard_system(
+        h_start, h_lag, op.b, op.c, op.q, op.sink, op.left, op.right, *op.shape, dt, op.inv_dx2
+    )
 
 
 def _csc_lu(data, indices, indptr):
@@ -1398,6 +1404,35 @@ def _csc_lu(data, indices, indptr):
         sp.csc_matrix((data, indices, indptr), shape=(m, m)), permc_spec="MMD_AT_PLUS_A",
         diag_pivot_thresh=0.1, options={"SymmetricMode": True},
     )  # fmt: skip
+
+
+@functools.cache
+def _helper_thread():
+    """The thread that factorises a second system while this one factorises the first.
+
+    SuperLU releases the GIL while it factorises, so two factorisations overlap on two cores
+    (two 3 025-cell five-point systems: 4.5 ms together against 6.4 ms one after the other).
+    None where the process may use one thread only (``NUMBA_NUM_THREADS = 1``: the ensemble's
+    single-threaded workers, whose cores the other workers keep busy).
+    """
+    if nb.config.NUMBA_NUM_THREADS < 2:
+        return None
+    from concurrent.futures import ThreadPoolExecutor
+
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="lavahazard-lu")
+
+
+def _csc_lu_pair(first, second):
+    """:func:`_csc_lu` of two systems, each ``(data, indices, indptr)`` or None (no unknowns).
+
+    On :func:`_helper_thread` beside this one where there is one: the same factors either way.
+    """
+    helper = _helper_thread() if first is not None and second is not None else None
+    if helper is None:
+        return tuple(None if m is None else _csc_lu(*m) for m in (first, second))
+    later = helper.submit(_csc_lu, *second)
+    lu_first = _csc_lu(*first)
+    return lu_first, later.result()
 
 
 def advance_picard(op, h_start, dt):
@@ -1428,9 +1463,15 @@ def advance_picard(op, h_start, dt):
     """
     keep = ~op.sink
     hp = _picard_heights(op, h_start, h_start, dt)[0]
-    hc, kf, _ = _picard_heights(op, h_start, np.maximum(h_start, hp), dt)
+    cells, *csc, rhs, hc, kf, _ = _picard_assembly(op, h_start, np.maximum(h_start, hp), dt)
+    # the loop-free system needs the corrector's mobilities only: both are factorised at once
+    cells_lf, *csc_lf = _potential_system(kf, op.sink, op.left, op.right, *op.shape,
+                                          dt * op.inv_dx2)  # fmt: skip
+    lu, lu_lf = _csc_lu_pair(csc if cells.size else None, csc_lf if cells_lf.size else None)
+    if cells.size:
+        hc[cells] = np.maximum(lu.solve(rhs), 0.0)  # round-off
     supplied = np.where(keep, h_start + dt * op.q, 0.0)
-    moved = loop_free_volumes(op, kf, supplied - hc, dt)
+    moved = _loop_free_solve(op, kf, cells_lf, lu_lf, supplied - hc, dt)
     diff = np.where(keep, hc - hp, 0.0).reshape(op.shape)
     for _ in range(ERROR_SMOOTHING_PASSES):
         diff = _box_sum(diff) / 9.0
