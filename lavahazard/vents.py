@@ -98,9 +98,7 @@ class Vent:
 
         :func:`lavahazard.sph.emission.time_to_volume`.
         """
-        return float(
-            _emission.time_to_volume(self.times, self.rates, float(t), float(volume))
-        )
+        return float(_emission.time_to_volume(self.times, self.rates, float(t), float(volume)))
 
     def erupts_after(self, t: float) -> bool:
         """True if the vent still erupts some volume after time ``t`` (s)."""
