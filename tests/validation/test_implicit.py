@@ -440,7 +440,7 @@ def test_picard_particles_hold_the_heights_the_grid_solved(monkeypatch):
     particles deposited on the grid (each over its kernel, as the next step deposits them)
     reach at most three times the largest height the step solved.
 
-    Measured: at most 1.92 times (99th percentile 1.62). Following the corrector's own face
+    Measured: at most 1.84 times (99th percentile 1.57). Following the corrector's own face
     volumes, which circulate round piles draining within a step, the particles gathered in
     crowds: up to 11.1 times (99th percentile 3.5) over the same three days, and deposits of
     331 m in one 10 m cell over the ten days where the grid solved 31 m.
@@ -461,10 +461,11 @@ def test_picard_particles_hold_the_heights_the_grid_solved(monkeypatch):
 
     def moved(op, x, y, rad, faces, h_start, h_end, **kw):
         nx, ny = transport(op, x, y, rad, faces, h_start, h_end, **kw)
-        if volume["v"].shape == x.shape:  # the step's particles, not the new ones following
+        v = volume.pop("v", None)  # the step's particles, not the new ones following after
+        if v is not None:
             g = op.grid
-            held = lg.deposit_kernel(nx, ny, rad, volume["v"] / g.dx**2, g.x0, g.y0, g.dx,
-                                     *op.shape, np.zeros(op.shape))  # fmt: skip
+            held = lg.deposit_kernel(nx, ny, rad, v / g.dx**2, g.x0, g.y0, g.dx, *op.shape,
+                                     np.zeros(op.shape))  # fmt: skip
             ratios.append(float(held.max()) / float(h_end.max()))
         return nx, ny
 
