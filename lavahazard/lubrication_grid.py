@@ -170,22 +170,37 @@ def deposit_kernel(x, y, radius, weight, x0, y0, dx, n_rows, n_cols, out):
     window, so the sum of ``out`` gains exactly ``sum(weight)``: the particles' own smoothing
     (their column heights come from the same kernel), where the cloud-in-cell :func:`deposit`
     would put a lone front particle's whole column into one cell. ``radius`` must be at least
-    ``dx``; a point beyond the window goes to its nearest cell.
+    ``dx``; a point beyond the window goes to its nearest cell. ``out`` (C-contiguous) gains the
+    deposit and is returned.
     """
+    deposit_kernels(x, y, radius, weight.reshape(1, -1), x0, y0, dx, n_rows, n_cols,
+                    out.reshape(1, n_rows, n_cols))  # fmt: skip
+    return out
+
+
+@nb.njit(**JIT)
+def deposit_kernels(x, y, radius, weights, x0, y0, dx, n_rows, n_cols, out):
+    """:func:`deposit_kernel` of several weights per point at once: ``weights[k]`` into ``out[k]``.
+
+    Each point's kernel is evaluated once for all ``k`` (the grid step deposits three fields).
+    """
+    m = weights.shape[0]
     for p in range(x.shape[0]):
         rad = radius[p]
         total = _kernel_total(x[p], y[p], rad, x0, y0, dx, n_rows, n_cols)
         if total <= 0.0:
             i = min(max(int(math.floor((x[p] - x0) / dx)), 0), n_cols - 1)
             j = min(max(int(math.floor((y[p] - y0) / dx)), 0), n_rows - 1)
-            out[j, i] += weight[p]
+            for k in range(m):
+                out[k, j, i] += weights[k, p]
             continue
         i0, i1, j0, j1 = _kernel_span(x[p], y[p], rad, x0, y0, dx, n_rows, n_cols)
         for j in range(j0, j1 + 1):
             for i in range(i0, i1 + 1):
                 w = _kernel_weight(x[p], y[p], rad, x0, y0, dx, i, j)
                 if w > 0.0:
-                    out[j, i] += weight[p] * w / total
+                    for k in range(m):
+                        out[k, j, i] += weights[k, p] * w / total
     return out
 
 

@@ -559,7 +559,7 @@ class SPHSolver:
             LubricationGrid,
             advance,
             advance_picard,
-            deposit_kernel,
+            deposit_kernels,
             fill_dry,
             thickness_at,
             transport,
@@ -599,11 +599,9 @@ class SPHSolver:
                 win, sink, bed = self._grid_window(cell, margin)
                 shape = (win.n_rows, win.n_cols)
                 args = (win.x0, win.y0, cell, win.n_rows, win.n_cols)
-                h0 = deposit_kernel(self.x, self.y, rad, self.volume / cell**2, *args,
-                                    np.zeros(shape))  # fmt: skip
-                vc = deposit_kernel(self.x, self.y, rad, self.volume * coef_p, *args,
-                                    np.zeros(shape))  # fmt: skip
-                vv = deposit_kernel(self.x, self.y, rad, self.volume, *args, np.zeros(shape))
+                weights = np.stack([self.volume / cell**2, self.volume * coef_p, self.volume])
+                h0, vc, vv = deposit_kernels(self.x, self.y, rad, weights, *args,
+                                             np.zeros((3,) + shape))  # fmt: skip
                 wet = vv > 0.0
                 coef = fill_dry(vc / np.where(wet, vv, 1.0), wet, default_coef, margin)
             supply = self._vent_supply(win, self.t, self.t + dt) / dt
