@@ -812,47 +812,37 @@ def _face_means(fx, fy):
     return 0.5 * (fx[:, :-1] + fx[:, 1:]), 0.5 * (fy[:-1, :] + fy[1:, :])
 
 
-#: Mean thickness (m) under a point's kernel below which :func:`velocity` reports no velocity.
+#: Mean thickness (m) under a point's kernel below which :func:`flow_at` reports no velocity.
 DRY_FILM = 1.0e-6
 
 
-def velocity(op, x, y, radius, h):
-    """The lava's depth-mean velocity (m s-1) at points, from the grid's fluxes at heights ``h``.
+def flow_at(op, x, y, radius, h):
+    """The lava's depth-mean velocity (m s-1) and thickness (m) at points, at heights ``h``.
 
     The volume flux per unit width (cell-centred means of the face fluxes, as in
     :func:`transport`) and the height are both gathered to each point with the weights of
-    :func:`deposit_kernel` at ``radius`` (m); the velocity is their ratio (momentum over mass:
-    a front cell just wetted, whose own ``q / h`` is unbounded, weighs by its small height).
-    Returns ``(ux, uy)``.
+    :func:`deposit_kernel` at ``radius`` (m), in one pass: the velocity is their ratio
+    (momentum over mass: a front cell just wetted, whose own ``q / h`` is unbounded, weighs by
+    its small height), the thickness the kernel mean of ``h`` (normalised over the cells
+    within the radius, zero where none is). Returns ``(ux, uy, thickness)``.
     """
     nr, nc = op.shape
     cell_x, cell_y = _cell_centred(op, op.fluxes(h) / op.grid.dx)
     g = op.grid
-    hh = h.reshape(nr, nc)
-    return _gather_ratio(x, y, radius, cell_x, cell_y, hh, g.x0, g.y0, g.dx)
-
-
-def thickness_at(op, x, y, radius, h):
-    """The lava's thickness (m) at points, from the cell heights ``h`` (m).
-
-    ``h`` gathered with the weights of :func:`deposit_kernel` at ``radius`` (m), normalised over
-    the cells within it (zero where none is).
-    """
-    g = op.grid
-    hh = h.reshape(op.shape)
-    return _gather_ratio(x, y, radius, hh, hh, np.ones(op.shape), g.x0, g.y0, g.dx)[0]
+    return _gather_flow(x, y, radius, cell_x, cell_y, h.reshape(nr, nc), g.x0, g.y0, g.dx)
 
 
 @nb.njit(**JIT)
-def _gather_ratio(x, y, radius, qx, qy, h, x0, y0, dx):
-    """``sum w q / sum w h`` over each point's kernel, 0 where ``sum w h <= DRY_FILM sum w``.
+def _gather_flow(x, y, radius, qx, qy, h, x0, y0, dx):
+    """The velocity and thickness of :func:`flow_at`, the kernel sums of each point at once.
 
-    See :func:`velocity` and :func:`thickness_at`.
+    ``sum w q / sum w h`` (0 where ``sum w h <= DRY_FILM sum w``) and ``sum w h / sum w``.
     """
     n_rows, n_cols = h.shape
     n = x.shape[0]
     ux = np.zeros(n)
     uy = np.zeros(n)
+    thickness = np.zeros(n)
     for p in range(n):
         i0, i1, j0, j1 = _kernel_span(x[p], y[p], radius[p], x0, y0, dx, n_rows, n_cols)
         sx = 0.0
@@ -872,7 +862,9 @@ def _gather_ratio(x, y, radius, qx, qy, h, x0, y0, dx):
         if sh > DRY_FILM * sw:
             ux[p] = sx / sh
             uy[p] = sy / sh
-    return ux, uy
+        if sw > 0.0:
+            thickness[p] = sh / sw
+    return ux, uy, thickness
 
 
 #: The shortest sub-step of :func:`transport`'s path parameter ``s`` (which runs from 0 to 1 over

@@ -561,9 +561,8 @@ class SPHSolver:
             advance_picard,
             deposit_kernels,
             fill_dry,
-            thickness_at,
+            flow_at,
             transport,
-            velocity,
         )
 
         nm, lava = self.numerics, self.lava
@@ -666,10 +665,10 @@ class SPHSolver:
         # the solve leaves the lava: the particles' SPH velocity after a long step reflects their
         # disorder, and the grid's at the step's start sees the lava just erupted as a spike on
         # the vent (619 and 207 m/s at the 2 m constant-flux vent: false advisories, 7.9 % and
-        # 7.6 % of the volume; none from the step's end)
-        self._reynolds_velocity = velocity(op, new_x, new_y, rad, h_end)
-        # the grid's thickness under each particle at the step's end (the SPH one where none)
-        he = thickness_at(op, new_x, new_y, rad, h_end)
+        # 7.6 % of the volume; none from the step's end); with it, the grid's thickness under
+        # each particle at the step's end (the SPH one where none)
+        ux_end, uy_end, he = flow_at(op, new_x, new_y, rad, h_end)
+        self._reynolds_velocity = (ux_end, uy_end)
         he = np.where(he > 0.0, he, self.thickness)
         if self.effects.cooling:
             # a step's cooling sees the thickness at the step's end, where the solve leaves the

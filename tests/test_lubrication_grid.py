@@ -307,9 +307,12 @@ def test_velocity_is_the_lubrication_velocity_on_a_uniform_sheet():
     bed = np.tile(-0.1 * np.arange(12.0) * 2.0, (7, 1))  # cells 2 m wide: slope 0.1 along +x
     op = _op(shape, bed=bed, coef=2.0, dx=2.0)
     h = np.ones(84)
-    ux, uy = lg.velocity(op, np.array([11.0, 13.0]), np.array([7.0, 6.5]), np.array([3.0, 3.0]), h)
+    ux, uy, th = lg.flow_at(
+        op, np.array([11.0, 13.0]), np.array([7.0, 6.5]), np.array([3.0, 3.0]), h
+    )
     assert np.allclose(ux, 0.2, rtol=1e-12)
     assert np.allclose(uy, 0.0, atol=1e-14)
+    assert np.allclose(th, 1.0, rtol=1e-14)
 
 
 def test_slope_current_matches_the_thin_layer_reference():
@@ -378,10 +381,12 @@ def test_stage_converges_where_the_sweeps_diverge():
     assert diverged >= 3  # the cases do exercise the guard
 
 
-def test_thickness_at_is_the_kernel_mean_of_the_heights():
-    """``thickness_at`` gathers with the deposit's own normalised weights: at each point the sum
-    over cells of (the unit deposit of that point) x (the heights)."""
-    from lavahazard.lubrication_grid import thickness_at
+def test_flow_thickness_is_the_kernel_mean_of_the_heights():
+    """``flow_at`` gathers the thickness with the deposit's own normalised weights: at each
+    point the sum over cells of (the unit deposit of that point) x (the heights)."""
+
+    def thickness_at(op, x, y, rad, h):
+        return lg.flow_at(op, x, y, rad, h)[2]
 
     rng = np.random.default_rng(6)
     op = _op((9, 11))
