@@ -795,11 +795,25 @@ def transport(
     div_x = np.maximum(fx[:, 1:] - fx[:, :-1], 0.0)
     div_y = np.maximum(fy[1:, :] - fy[:-1, :], 0.0)
     g = op.grid
-    return _moser_paths(
-        x, y, radius, cell_x, cell_y, div_x * subcell, div_y * subcell, h_start.reshape(nr, nc),
+    fields = (
+        cell_x, cell_y, div_x * subcell, div_y * subcell, h_start.reshape(nr, nc),
         h_end.reshape(nr, nc), g.x0, g.y0, g.dx, max_move, floor,
         MIN_SUBSTEP if min_substep is None else min_substep,
     )  # fmt: skip
+    helper = _helper_thread() if x.shape[0] >= SPLIT_PATHS else None
+    if helper is None:
+        return _moser_paths(x, y, radius, *fields)
+    # every other point on the helper thread (the kernel releases the GIL): the same paths
+    odd = helper.submit(_moser_paths, x[1::2].copy(), y[1::2].copy(), radius[1::2].copy(),
+                        *fields)  # fmt: skip
+    even = _moser_paths(x[0::2].copy(), y[0::2].copy(), radius[0::2].copy(), *fields)
+    out_x, out_y = np.empty_like(x), np.empty_like(y)
+    (out_x[0::2], out_y[0::2]), (out_x[1::2], out_y[1::2]) = even, odd.result()
+    return out_x, out_y
+
+
+#: From this many points :func:`transport` follows half of them on :func:`_helper_thread`.
+SPLIT_PATHS = 1000
 
 
 def _cell_centred(op, face_values):
@@ -1415,12 +1429,13 @@ def _csc_lu(data, indices, indptr):
 
 @functools.cache
 def _helper_thread():
-    """The thread that factorises a second system while this one factorises the first.
+    """The second thread of the grid step: a second factorisation, half of the particle paths.
 
-    SuperLU releases the GIL while it factorises, so two factorisations overlap on two cores
-    (two 3 025-cell five-point systems: 4.5 ms together against 6.4 ms one after the other).
-    None where the process may use one thread only (``NUMBA_NUM_THREADS = 1``: the ensemble's
-    single-threaded workers, whose cores the other workers keep busy).
+    SuperLU and the compiled kernels (``nogil``) release the GIL, so the work overlaps on two
+    cores (two 3 025-cell five-point systems: 4.5 ms together against 6.4 ms one after the
+    other; three days of the ten-day scene with both, 15.7 s against 19.5 s). None where the
+    process may use one thread only (``NUMBA_NUM_THREADS = 1``: the ensemble's single-threaded
+    workers, whose cores the other workers keep busy).
     """
     if nb.config.NUMBA_NUM_THREADS < 2:
         return None
