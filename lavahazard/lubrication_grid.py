@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 from dataclasses import dataclass
 
 import numba as nb
@@ -1427,7 +1428,6 @@ def _csc_lu(data, indices, indptr):
     )  # fmt: skip
 
 
-@functools.cache
 def _helper_thread():
     """The second thread of the grid step: a second factorisation, half of the particle paths.
 
@@ -1439,9 +1439,16 @@ def _helper_thread():
     """
     if nb.config.NUMBA_NUM_THREADS < 2:
         return None
-    from concurrent.futures import ThreadPoolExecutor
+    # one per process: a process forked from this one has the executor but not its thread
+    pid = os.getpid()
+    if _HELPER.get("pid") != pid:
+        from concurrent.futures import ThreadPoolExecutor
 
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="lavahazard-lu")
+        _HELPER.update(pid=pid, executor=ThreadPoolExecutor(1, "lavahazard-grid"))
+    return _HELPER["executor"]
+
+
+_HELPER = {}
 
 
 def _csc_lu_pair(first, second):
