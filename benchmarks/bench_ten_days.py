@@ -1,13 +1,19 @@
 """The ten-day eruption (``scenarios/ten_day_eruption.toml``) with the implicit and the explicit integrator.
 
 Usage: ``python benchmarks/bench_ten_days.py [--days D] [--integrators euler,implicit]
-[--effects cooling,crust,...] [--set KEY=VALUE ...] [--baseline REV] [--json out.json]``. Prints, for each
+[--seeds 1,2,...] [--effects cooling,crust,...] [--set KEY=VALUE ...] [--baseline REV]
+[--json out.json]``. Prints, for each
 integrator, the wall time, the steps, the step sizes, the linear solves per step, the volume
 budget and the footprint (maximum thickness > 0.1 m): area, runout (farthest footprint node from
 the vent), largest thickness and the Jaccard index against the first integrator's footprint,
 measured in the same run on the same machine. An integrator is ``euler``, ``heun``,
-``implicit`` (the scenario's implicit step) or ``implicit:STEP`` (``[numerics] implicit_step``);
-``D`` may be a list (``--days 0.5,2``): each integrator runs each duration. Each integrator first
+``implicit`` (the scenario's implicit step) or ``implicit:STEP`` (``[numerics] implicit_step``),
+either with ``@L`` for particles ``L`` m apart (``implicit@5``; the maps stay on the scene's
+raster); ``D`` may be a list (``--days 0.5,2``): each integrator runs each duration. With
+``--seeds`` each runs once per seed of the vents' particle placement (``[run] seed``), and the
+Jaccard indices between the footprints of every two runs are printed, grouped by integrator:
+how far apart two runs lie that differ only in where each new particle is born, the spread
+against which a difference between integrators or spacings is judged. Each integrator first
 runs two hours of the scene, so the timed run is the first after compilation. ``--baseline
 REV`` runs the same measurement first on git revision ``REV`` (a temporary worktree, imported in
 a subprocess) and prints its rows beside these; ``--effects`` and ``--set`` apply to this
@@ -38,6 +44,7 @@ def main(argv=None):
     p.add_argument("--days", default="10")
     p.add_argument("--effects", default=None, help="[physics] effects, comma-separated")
     p.add_argument("--integrators", default="implicit,euler")
+    p.add_argument("--seeds", default=None, help="[run] seed of each run, comma-separated")
     p.add_argument("--set", action="append", default=[], help="scenario override KEY=VALUE")
     p.add_argument("--json", default=None)
     p.add_argument("--baseline", default=None, help="git revision measured first, in a worktree")
@@ -52,12 +59,23 @@ def main(argv=None):
         base = base.with_overrides(a.set)
     rows = []
     reference = {}  # per duration: the first integrator's footprint
+    footprints = {}  # per duration and integrator: each seed's footprint
+    seeds = [int(v) for v in a.seeds.split(",")] if a.seeds else [None]
     for days in (float(d) for d in str(a.days).split(",")):
         for spec in a.integrators.split(","):
-            row = _measure(base, days, spec, reference, a.no_warmup)
-            rows.append(row)
-            if a.json:  # after each row: a long run that is stopped keeps what it measured
-                _write(a, rows, baseline)
+            for seed in seeds:
+                row, footprint = _measure(base, days, spec, reference, a.no_warmup, seed)
+                footprints.setdefault(days, {}).setdefault(spec, []).append(footprint)
+                rows.append(row)
+                if a.json:  # after each row: a long run that is stopped keeps what it measured
+                    _write(a, rows, baseline)
+    if a.seeds:
+        for days, by_spec in footprints.items():
+            for row in _seed_spread(days, by_spec):
+                print(row["line"])
+                rows.append(row)
+        if a.json:
+            _write(a, rows, baseline)
     for row in baseline:
         print(
             f"baseline {a.baseline} {row['integrator']}: {row['wall_s']:.1f} s wall, "
@@ -80,12 +98,45 @@ def _write(a, rows, baseline):
     )
 
 
-def _measure(base, days, spec, reference, no_warmup):
-    """One integrator (``euler`` or ``implicit:STEP``) over ``days``: the benchmark's row."""
-    integ, _, step = spec.partition(":")
+def _jaccard(a, b):
+    union = np.count_nonzero(a | b)
+    return float(np.count_nonzero(a & b) / union) if union else 1.0
+
+
+def _seed_spread(days, by_spec):
+    """Jaccard indices of every two seeds' footprints, within each integrator and across two."""
+    specs = list(by_spec)
+    out = []
+    for i, s1 in enumerate(specs):
+        for s2 in specs[i:]:
+            f1, f2 = by_spec[s1], by_spec[s2]
+            pairs = [(p, q) for p in range(len(f1)) for q in range(len(f2)) if s1 != s2 or p < q]
+            if not pairs:
+                continue
+            j = [_jaccard(f1[p], f2[q]) for p, q in pairs]
+            line = (
+                f"{days:g} d, {s1} against {s2}: footprint Jaccard over {len(j)} pairs of seeds "
+                f"min {min(j):.3f}, mean {np.mean(j):.3f}, max {max(j):.3f}"
+            )
+            out.append(dict(days=days, spread=f"{s1} | {s2}", jaccard_min=min(j),
+                            jaccard_mean=float(np.mean(j)), jaccard_max=max(j), line=line))  # fmt: skip
+    return out
+
+
+def _measure(base, days, spec, reference, no_warmup, seed=None):
+    """One integrator (``euler``, ``implicit:STEP``, either ``@L``) over ``days``.
+
+    Returns the benchmark's row and the footprint.
+    """
+    spec_run, _, spacing = spec.partition("@")
+    integ, _, step = spec_run.partition(":")
     over = [f"run.duration={days * 86400.0}", "run.output_times=[]", f"numerics.integrator={integ}"]
     if step:
         over.append(f"numerics.implicit_step={step}")
+    if spacing:
+        over.append(f"numerics.particle_spacing={float(spacing)}")
+    if seed is not None:
+        over.append(f"run.seed={seed}")
     sc = base.with_overrides(over)
     if not no_warmup:
         lh.simulate(sc.with_overrides(["run.duration=3600"]))  # compile, once per machine
@@ -104,7 +155,6 @@ def _measure(base, days, spec, reference, no_warmup):
     vent = base.vents[0]
     dist = np.hypot(x - vent.x, y - vent.y)
     ref = reference.setdefault(days, (spec, footprint))
-    union = np.count_nonzero(footprint | ref[1])
     steps = max(float(at["n_steps"]), 1.0)
     solves = float(at.get("implicit_solve_factorisations", 0.0))
     row.update(
@@ -117,11 +167,12 @@ def _measure(base, days, spec, reference, no_warmup):
         runout_m=float(dist[footprint].max(initial=0.0)),
         max_thickness_m=float(np.nanmax(ds.max_lava_thickness.values)),
         jaccard_reference=ref[0],
-        jaccard=float(np.count_nonzero(footprint & ref[1]) / union) if union else 1.0,
+        jaccard=_jaccard(footprint, ref[1]),
         solves_per_step=solves / steps,
+        seed=seed,
     )
     print(
-        f"{spec} {days:g} d: {wall:.1f} s wall, {row['n_steps']:.0f} steps, "
+        f"{spec}{'' if seed is None else f' seed {seed}'} {days:g} d: {wall:.1f} s wall, {row['n_steps']:.0f} steps, "
         f"dt {row['dt_min_s']:.3g}..{row['dt_max_s']:.3g} s, {row['solves_per_step']:.1f} LU/step, "
         f"runout {row['runout_m']:.0f} m, area {row['flow_area_m2'] / 1e4:.2f} ha, "
         f"max {row['max_thickness_m']:.2f} m, Jaccard {row['jaccard']:.3f} vs {ref[0]}, "
@@ -130,7 +181,7 @@ def _measure(base, days, spec, reference, no_warmup):
         f"finite {finite}",
         flush=True,
     )
-    return row
+    return row, footprint
 
 
 def _baseline(a):
