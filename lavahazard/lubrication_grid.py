@@ -831,7 +831,7 @@ def _face_means(fx, fy):
 DRY_FILM = 1.0e-6
 
 
-def flow_at(op, x, y, radius, h):
+def flow_at(op, x, y, radius, h, fluxes=None):
     """The lava's depth-mean velocity (m s-1) and thickness (m) at points, at heights ``h``.
 
     The volume flux per unit width (cell-centred means of the face fluxes, as in
@@ -839,10 +839,12 @@ def flow_at(op, x, y, radius, h):
     :func:`deposit_kernel` at ``radius`` (m), in one pass: the velocity is their ratio
     (momentum over mass: a front cell just wetted, whose own ``q / h`` is unbounded, weighs by
     its small height), the thickness the kernel mean of ``h`` (normalised over the cells
-    within the radius, zero where none is). Returns ``(ux, uy, thickness)``.
+    within the radius, zero where none is). The face fluxes are ``fluxes`` (m3 s-1, per face,
+    :meth:`LubricationGrid.fluxes` order) where given, else the lubrication fluxes at ``h``.
+    Returns ``(ux, uy, thickness)``.
     """
     nr, nc = op.shape
-    cell_x, cell_y = _cell_centred(op, op.fluxes(h) / op.grid.dx)
+    cell_x, cell_y = _cell_centred(op, (op.fluxes(h) if fluxes is None else fluxes) / op.grid.dx)
     g = op.grid
     return _gather_flow(x, y, radius, cell_x, cell_y, h.reshape(nr, nc), g.x0, g.y0, g.dx)
 

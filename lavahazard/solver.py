@@ -666,8 +666,14 @@ class SPHSolver:
         # disorder, and the grid's at the step's start sees the lava just erupted as a spike on
         # the vent (619 and 207 m/s at the 2 m constant-flux vent: false advisories, 7.9 % and
         # 7.6 % of the volume; none from the step's end); with it, the grid's thickness under
-        # each particle at the step's end (the SPH one where none)
-        ux_end, uy_end, he = flow_at(op, new_x, new_y, rad, h_end)
+        # each particle at the step's end (the SPH one where none). The Picard step's fluxes
+        # are those it applied, its face volumes over dt: the lubrication fluxes at its end
+        # heights are not what a linearised step moved, and where its end leaves a steep
+        # surface on thin cells they gave speeds of 10^4 m/s (a reduced Reynolds number up to
+        # 1.8 10^5 in four days of the ten-day scene, a false advisory on 6 % of the lava;
+        # 1.0 10^3 and none from the applied fluxes)
+        applied = res.moved / dt if picard else None
+        ux_end, uy_end, he = flow_at(op, new_x, new_y, rad, h_end, fluxes=applied)
         self._reynolds_velocity = (ux_end, uy_end)
         he = np.where(he > 0.0, he, self.thickness)
         if self.effects.cooling:
