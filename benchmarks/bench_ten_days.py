@@ -13,7 +13,10 @@ raster); ``D`` may be a list (``--days 0.5,2``): each integrator runs each durat
 ``--seeds`` each runs once per seed of the vents' particle placement (``[run] seed``), and the
 Jaccard indices between the footprints of every two runs are printed, grouped by integrator:
 how far apart two runs lie that differ only in where each new particle is born, the spread
-against which a difference between integrators or spacings is judged. Each integrator first
+against which a difference between integrators or spacings is judged; across two integrators
+also the similarity of their seeds' inundation frequency maps ``p`` (the share of the seeds
+whose footprint holds a node), ``sum min(p1, p2) / sum max(p1, p2)`` (the Jaccard index of
+two fuzzy sets, 1 for the same maps). Each integrator first
 runs two hours of the scene, so the timed run is the first after compilation. ``--baseline
 REV`` runs the same measurement first on git revision ``REV`` (a temporary worktree, imported in
 a subprocess) and prints its rows beside these; ``--effects`` and ``--set`` apply to this
@@ -118,8 +121,17 @@ def _seed_spread(days, by_spec):
                 f"{days:g} d, {s1} against {s2}: footprint Jaccard over {len(j)} pairs of seeds "
                 f"min {min(j):.3f}, mean {np.mean(j):.3f}, max {max(j):.3f}"
             )
-            out.append(dict(days=days, spread=f"{s1} | {s2}", jaccard_min=min(j),
-                            jaccard_mean=float(np.mean(j)), jaccard_max=max(j), line=line))  # fmt: skip
+            row = dict(days=days, spread=f"{s1} | {s2}", jaccard_min=min(j),
+                       jaccard_mean=float(np.mean(j)), jaccard_max=max(j))  # fmt: skip
+            if s1 != s2:
+                # the seeds' inundation frequencies compared as maps: sum min / sum max (Ruzicka)
+                p1, p2 = np.mean(f1, axis=0), np.mean(f2, axis=0)
+                row["frequency_similarity"] = float(
+                    np.minimum(p1, p2).sum() / max(np.maximum(p1, p2).sum(), 1e-300)
+                )
+                line += f"; their seeds' inundation frequencies, sum min / sum max {row['frequency_similarity']:.3f}"
+            row["line"] = line
+            out.append(row)
     return out
 
 
