@@ -37,6 +37,7 @@ from __future__ import annotations
 import functools
 import math
 import os
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba as nb
@@ -1350,10 +1351,7 @@ def loop_free_volumes(op, kf, change, dt):
     same divergence takes the heights from start to end; this one holds no loop, through
     which a linearised step's volumes can circulate (:func:`advance_picard`). One sparse LU.
     """
-    cells, *csc = _potential_system(
-        kf, op.sink, op.left, op.right, *op.shape, dt * op.inv_dx2
-    )  # fmt: skip
-    return _loop_free_solve(op, kf, cells, _csc_lu(*csc) if cells.size else None, change, dt)
+    return _loop_free_beside(op, kf, dt)(change)
 
 
 def _loop_free_solve(op, kf, cells, lu, change, dt):
@@ -1444,8 +1442,6 @@ def _helper_thread():
     # one per process: a process forked from this one has the executor but not its thread
     pid = os.getpid()
     if _HELPER.get("pid") != pid:
-        from concurrent.futures import ThreadPoolExecutor
-
         _HELPER.update(pid=pid, executor=ThreadPoolExecutor(1, "lavahazard-grid"))
     return _HELPER["executor"]
 
@@ -1453,17 +1449,41 @@ def _helper_thread():
 _HELPER = {}
 
 
-def _csc_lu_pair(first, second):
-    """:func:`_csc_lu` of two systems, each ``(data, indices, indptr)`` or None (no unknowns).
+def _loop_free_beside(op, kf, dt):
+    """:func:`loop_free_volumes` of the mobilities ``kf``, for a change that comes later.
 
-    On :func:`_helper_thread` beside this one where there is one: the same factors either way.
+    Returns ``(give, result)``: ``give(change)`` hands over each cell's change (m) and returns
+    the face volumes; before that the potential system is factorised, on :func:`_helper_thread`
+    while the caller works on where there is one. There the factors are made, used and freed
+    on that thread: SciPy's SuperLU frees its memory only on the thread that allocated it (a
+    factorisation freed on another thread keeps its ~2 MB; 1.1 GB over two days of the
+    ten-day scene). ``give(None)`` abandons it.
     """
-    helper = _helper_thread() if first is not None and second is not None else None
+    cells, *csc = _potential_system(
+        kf, op.sink, op.left, op.right, *op.shape, dt * op.inv_dx2
+    )  # fmt: skip
+    helper = _helper_thread() if cells.size else None
     if helper is None:
-        return tuple(None if m is None else _csc_lu(*m) for m in (first, second))
-    later = helper.submit(_csc_lu, *second)
-    lu_first = _csc_lu(*first)
-    return lu_first, later.result()
+        lu = _csc_lu(*csc) if cells.size else None
+
+        def give(change):
+            return None if change is None else _loop_free_solve(op, kf, cells, lu, change, dt)
+
+        return give
+    handed = Future()
+
+    def work():
+        lu = _csc_lu(*csc)
+        change = handed.result()
+        return None if change is None else _loop_free_solve(op, kf, cells, lu, change, dt)
+
+    done = helper.submit(work)
+
+    def give(change):
+        handed.set_result(change)
+        return done.result()
+
+    return give
 
 
 def advance_picard(op, h_start, dt):
@@ -1496,13 +1516,15 @@ def advance_picard(op, h_start, dt):
     hp = _picard_heights(op, h_start, h_start, dt)[0]
     cells, *csc, rhs, hc, kf, _ = _picard_assembly(op, h_start, np.maximum(h_start, hp), dt)
     # the loop-free system needs the corrector's mobilities only: both are factorised at once
-    cells_lf, *csc_lf = _potential_system(kf, op.sink, op.left, op.right, *op.shape,
-                                          dt * op.inv_dx2)  # fmt: skip
-    lu, lu_lf = _csc_lu_pair(csc if cells.size else None, csc_lf if cells_lf.size else None)
-    if cells.size:
-        hc[cells] = np.maximum(lu.solve(rhs), 0.0)  # round-off
+    give = _loop_free_beside(op, kf, dt)
+    try:
+        if cells.size:
+            hc[cells] = np.maximum(_csc_lu(*csc).solve(rhs), 0.0)  # round-off
+    except BaseException:
+        give(None)
+        raise
     supplied = np.where(keep, h_start + dt * op.q, 0.0)
-    moved = _loop_free_solve(op, kf, cells_lf, lu_lf, supplied - hc, dt)
+    moved = give(supplied - hc)
     diff = np.where(keep, hc - hp, 0.0).reshape(op.shape)
     for _ in range(ERROR_SMOOTHING_PASSES):
         diff = _box_sum(diff) / 9.0
