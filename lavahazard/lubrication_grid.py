@@ -34,6 +34,7 @@ https://doi.org/10.1017/S0022112082001797
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import os
@@ -1452,8 +1453,8 @@ _HELPER = {}
 def _loop_free_beside(op, kf, dt):
     """:func:`loop_free_volumes` of the mobilities ``kf``, for a change that comes later.
 
-    Returns ``(give, result)``: ``give(change)`` hands over each cell's change (m) and returns
-    the face volumes; before that the potential system is factorised, on :func:`_helper_thread`
+    Returns ``give``: ``give(change)`` hands over each cell's change (m) and returns the face
+    volumes; before that the potential system is factorised, on :func:`_helper_thread`
     while the caller works on where there is one. There the factors are made, used and freed
     on that thread: SciPy's SuperLU frees its memory only on the thread that allocated it (a
     factorisation freed on another thread keeps its ~2 MB; 1.1 GB over two days of the
@@ -1521,7 +1522,8 @@ def advance_picard(op, h_start, dt):
         if cells.size:
             hc[cells] = np.maximum(_csc_lu(*csc).solve(rhs), 0.0)  # round-off
     except BaseException:
-        give(None)
+        with contextlib.suppress(Exception):  # the helper's own failure must not hide this one
+            give(None)
         raise
     supplied = np.where(keep, h_start + dt * op.q, 0.0)
     moved = give(supplied - hc)
