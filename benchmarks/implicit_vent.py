@@ -2,12 +2,13 @@
 
 Usage::
 
-    python benchmarks/implicit_vent.py [--json out.json]
+    python benchmarks/implicit_vent.py [--steps newton,picard] [--json out.json]
 
 ``scenarios/huppert_constant_flux.toml`` (10 m3/s from a 5 m vent on flat ground) at 2, 4 and
 8 m particles, 600 s at 2 m and 1800 s otherwise, with both integrators: the volume on the
 raster within 10 m of the vent, the mean and largest thickness there, the 0.01 m threshold front
-and the steps. Explicit Euler is the reference (steps at its diffusive limit).
+and the steps. Explicit Euler is the reference (steps at its diffusive limit); ``--steps`` names
+the grid steps measured against it (``[numerics] implicit_step``, default both).
 """
 
 from __future__ import annotations
@@ -28,13 +29,14 @@ VENT = (250.0, 250.0)
 NEAR = 10.0  # m
 
 
-def measure(spacing, duration, integrator):
+def measure(spacing, duration, integrator, step="newton"):
     sc = Scenario.from_toml(ROOT / "scenarios" / "huppert_constant_flux.toml").with_overrides(
         [
             f"run.duration={duration}",
             "run.output_times=[]",
             f"numerics.particle_spacing={spacing}",
             f"numerics.integrator={integrator}",
+            f"numerics.implicit_step={step}",
         ]
     )
     t0 = time.perf_counter()
@@ -46,15 +48,19 @@ def measure(spacing, duration, integrator):
     cell = float(ds.x[1] - ds.x[0]) ** 2
     near = r <= NEAR
     return {
-        "spacing_m": spacing, "duration_s": duration, "integrator": integrator,
+        "spacing_m": spacing, "duration_s": duration,
+        "integrator": integrator if integrator == "euler" else f"{integrator} ({step})",
         "vent_volume_m3": float(h[near].sum() * cell), "vent_mean_thickness_m": float(h[near].mean()),
         "max_thickness_m": float(h.max()), "front_001_m": float(r[h > 0.01].max()),
         "steps": int(ds.attrs["n_steps"]), "wall_s": wall,
     }  # fmt: skip
 
 
-def run():
-    rows = [measure(s, d, i) for s, d in CASES for i in ("euler", "implicit")]
+def run(steps=("newton", "picard")):
+    rows = []
+    for s, d in CASES:
+        rows.append(measure(s, d, "euler"))
+        rows += [measure(s, d, "implicit", step) for step in steps]
     return {"machine": platform.platform(), "rows": rows}
 
 
@@ -75,9 +81,10 @@ def markdown(res):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", default="newton,picard", help="grid steps, comma-separated")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
-    res = run()
+    res = run(tuple(args.steps.split(",")))
     res["markdown"] = markdown(res)
     print(res["markdown"])
     if args.json:

@@ -79,9 +79,10 @@ deposit adds no quadrature error: each frozen particle's weights are normalised 
 What it catches
 ---------------
 
-Lava the maps do not hold: a kernel reaching past the raster's edge (its nodes are not there)
-and a deposit on closed (nodata, sea) nodes, which the output sets to zero. These are one-sided
-(``e_k < 0``) and grow with the lava there, while the quadrature error is a random few
+Lava the maps do not hold: a kernel reaching past the raster's edge (its nodes are not there),
+and with ``reconstruction = "kernel"`` the tails over closed (nodata, sea) nodes, where the maps
+hold nothing (the columns and the deposit give those nodes' share to the land's). These are
+one-sided (``e_k < 0``) and grow with the lava there, while the quadrature error is a random few
 ``sigma``; the result's ``max_raster_volume_error_ratio`` (the largest ``|e_k|`` over its
 tolerance) above 1 says so, and ``lavahazard run`` prints it.
 """

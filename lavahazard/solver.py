@@ -160,6 +160,9 @@ GRID_NEWTON_ACCEPT = 1.0e3  # a stage is converged at this many times solver_tol
 # frozen over a long step a cell can drain almost completely, and the speed of a point in an
 # emptied cell diverges.
 GRID_DRAINED_FLOOR = 0.1
+# Share of a particle's SPH thickness below which the grid's thickness under it at a step's
+# end counts as none: the particle's heat and push then see its SPH thickness.
+GRID_THIN_FRACTION = 1e-6
 
 _BASE_FIELDS = ("x", "y", "volume", "thickness", "smoothing", "ux", "uy")
 
@@ -675,7 +678,10 @@ class SPHSolver:
         applied = res.moved / dt if picard else None
         ux_end, uy_end, he = flow_at(op, new_x, new_y, rad, h_end, fluxes=applied)
         self._reynolds_velocity = (ux_end, uy_end)
-        he = np.where(he > 0.0, he, self.thickness)
+        # where the grid leaves (almost) no lava under a particle, its own SPH thickness: a
+        # grid thickness of 1e-11 m under a 3.7 m column froze it at once and made its push's
+        # area V/h overflow (three times in three days of the ten-day scene)
+        he = np.where(he > GRID_THIN_FRACTION * self.thickness, he, self.thickness)
         if self.effects.cooling:
             # a step's cooling sees the thickness at the step's end, where the solve leaves the
             # lava (the new level, as for the heights): a spreading lobe thins within a long
@@ -906,7 +912,7 @@ class SPHSolver:
         ta = self.terrain
         freeze_into_terrain(
             self.x[frozen], self.y[frozen], self.volume[frozen], self.smoothing[frozen],
-            ta.elevation, self.grad_x, self.grad_y, self.deposit, ta.x0, ta.y0, ta.dx,
+            ta.elevation, self.grad_x, self.grad_y, ta.closed, self.deposit, ta.x0, ta.y0, ta.dx,
             GRADIENT_SCHEMES[self.numerics.terrain_gradient],
         )  # fmt: skip
         self.solidified_volume += float(self.volume[frozen].sum())
@@ -919,7 +925,7 @@ class SPHSolver:
             if held.any():
                 deposit_particles(
                     self.x[held], self.y[held], self.volume[held], self.smoothing[held],
-                    ta.x0, ta.y0, ta.dx, self.held_deposit,
+                    ta.closed, ta.x0, ta.y0, ta.dx, self.held_deposit,
                 )  # fmt: skip
         self.counters.extra["n_frozen"] = self.counters.extra.get("n_frozen", 0) + int(frozen.sum())
         return self._keep(~frozen, extra)

@@ -259,14 +259,20 @@ def test_whole_kernels_cut_by_the_nodata_sea_show_in_the_budget(tmp_path):
     assert np.all(per[3:] < -2.0 * tol[3:]), (per, tol)
 
 
-def test_a_deposit_cut_by_the_nodata_sea_shows_in_the_budget(tmp_path):
+def test_a_deposit_at_the_nodata_sea_keeps_its_volume_on_land(tmp_path):
     """Lava freezing at the coast (vent 12 m from it, solidus 1415 K): the deposit's kernels
-    reach sea nodes, where the output holds no deposit; from 400 s on the maps miss more than
-    twice the tolerance."""
+    reach sea nodes, and each frozen particle's volume goes to the land's nodes under its kernel
+    only, so the maps hold the solidified volume at every snapshot. Spread over the whole kernel,
+    the sea's share was lost: from 400 s on the maps missed more than twice the tolerance."""
     dem = coast._coast_dem(tmp_path / "coast.asc")
     sc = coast._coast_scene(dem, 2.5, 600.0, "euler").with_overrides(
         ["run.output_times=[100, 300, 400, 600]", "physics.effects=['cooling','solidification']",
          "lava.solidus_temperature=1415", "vents.0.y=55", "vents.0.x=30"]
     )  # fmt: skip
-    per, tol = _lossy(sc)
-    assert np.all(per[2:] < -2.0 * tol[2:]), (per, tol)
+    ds = lh.simulate(sc)
+    per, tol = ds["raster_volume_error"].values, ds["raster_volume_tolerance"].values
+    assert np.all(np.abs(per) <= tol), (per, tol)
+    solid = ds["solidified_volume"].values
+    assert solid[-1] > 0.05 * ds.attrs["emitted_volume_m3"]  # the case freezes at the coast
+    deposit = ds["deposit_thickness_snapshots"].values.sum(axis=(1, 2)) * coast.SPACING**2
+    np.testing.assert_allclose(deposit, solid, rtol=1e-9)

@@ -1,9 +1,10 @@
 """Solidified particles become terrain (effect ``solidification``).
 
-A frozen particle's volume is spread over the raster nodes under its Poly6 kernel and
-added to the elevation. The weights are normalised per particle so that the raster
-gains exactly ``V_j`` (``sum deposit dx^2 = V_j``); a particle whose kernel reaches no
-node gives its volume to the nearest node.
+A frozen particle's volume is spread over the open raster nodes under its Poly6 kernel and
+added to the elevation. The weights are normalised per particle over the open nodes, so that
+the land gains exactly ``V_j`` (``sum deposit dx^2 = V_j``) and closed (nodata, sea) nodes,
+whose maps hold nothing, gain nothing; a particle whose kernel reaches no open node gives its
+volume to the nearest node.
 """
 
 import numba as nb
@@ -15,7 +16,7 @@ from .terrain_sampling import gradient_window
 
 
 @nb.njit(**JIT)
-def deposit_particles(x, y, volume, smoothing, x0, y0, dx, out):
+def deposit_particles(x, y, volume, smoothing, closed, x0, y0, dx, out):
     """Add the particles' volumes to ``out`` and return the touched window.
 
     ``out`` is the deposit thickness at nodes (m).
@@ -24,6 +25,8 @@ def deposit_particles(x, y, volume, smoothing, x0, y0, dx, out):
     ----------
     x, y, volume, smoothing : ndarray of float, shape (k,)
         The frozen particles: positions (m), volumes (m3), support radii (m).
+    closed : ndarray of bool, shape (n_rows, n_cols)
+        The closed (nodata, sea) nodes, which take no deposit.
     x0, y0, dx : float
         Raster origin and spacing (m).
     out : ndarray of float, shape (n_rows, n_cols)
@@ -46,6 +49,8 @@ def deposit_particles(x, y, volume, smoothing, x0, y0, dx, out):
         total = 0.0
         for r in range(r_lo, r_hi):
             for c in range(c_lo, c_hi):
+                if closed[r, c]:
+                    continue
                 ddx = x0 + c * dx - x[j]
                 ddy = y0 + r * dx - y[j]
                 total += poly6(ddx * ddx + ddy * ddy, l)
@@ -53,6 +58,8 @@ def deposit_particles(x, y, volume, smoothing, x0, y0, dx, out):
             scale = volume[j] / (total * area)
             for r in range(r_lo, r_hi):
                 for c in range(c_lo, c_hi):
+                    if closed[r, c]:
+                        continue
                     ddx = x0 + c * dx - x[j]
                     ddy = y0 + r * dx - y[j]
                     out[r, c] += scale * poly6(ddx * ddx + ddy * ddy, l)
@@ -71,7 +78,7 @@ def deposit_particles(x, y, volume, smoothing, x0, y0, dx, out):
 
 @nb.njit(**JIT)
 def freeze_into_terrain(
-    x, y, volume, smoothing, elevation, grad_x, grad_y, deposit, tx0, ty0, tdx, scheme
+    x, y, volume, smoothing, elevation, grad_x, grad_y, closed, deposit, tx0, ty0, tdx, scheme
 ):
     """Freeze particles into the terrain: the deposit, the elevation and its gradient around them.
 
@@ -97,7 +104,7 @@ def freeze_into_terrain(
         r_lo, r_hi = min(r_lo, rr), max(r_hi, rr + 1)
         c_lo, c_hi = min(c_lo, cc), max(c_hi, cc + 1)
     before = deposit[r_lo:r_hi, c_lo:c_hi].copy()
-    win = deposit_particles(x, y, volume, smoothing, tx0, ty0, tdx, deposit)
+    win = deposit_particles(x, y, volume, smoothing, closed, tx0, ty0, tdx, deposit)
     for r in range(win[0], win[1]):
         for c in range(win[2], win[3]):
             elevation[r, c] += deposit[r, c] - before[r - r_lo, c - c_lo]

@@ -477,7 +477,7 @@ def advance(
                 if frozen.any():
                     freeze_into_terrain(
                         x[frozen], y[frozen], volume[frozen], smoothing[frozen],
-                        elevation, grad_x, grad_y, deposit, tx0, ty0, tdx, scheme,
+                        elevation, grad_x, grad_y, closed, deposit, tx0, ty0, tdx, scheme,
                     )  # fmt: skip
                     fc[FC_SOLIDIFIED] += volume[frozen].sum()
                     ic[IC_FROZEN] += int(frozen.sum())
@@ -489,8 +489,8 @@ def advance(
                             held &= temp >= cooling[CO_SOLIDUS]
                         if held.any():
                             deposit_particles(
-                                x[held], y[held], volume[held], smoothing[held], tx0, ty0, tdx,
-                                held_deposit,
+                                x[held], y[held], volume[held], smoothing[held], closed,
+                                tx0, ty0, tdx, held_deposit,
                             )  # fmt: skip
                     keep = ~frozen
                     x, y, volume, thickness = x[keep], y[keep], volume[keep], thickness[keep]
