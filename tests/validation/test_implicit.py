@@ -171,6 +171,16 @@ def _vent_held(spacing, duration, integrator, step="newton"):
         (2.0, 600.0, "picard"),
         (4.0, 1800.0, "picard"),
         (4.0, 1800.0, "newton"),
+        (8.0, 1800.0, "picard"),
+        _expected_failure(
+            8.0, 1800.0, "newton",
+            reason="Newton step at 8 m: 1 495 m3 within 10 m of the vent against explicit "
+            "Euler's 687 m3 (+118 %); it takes the 1 800 s in two steps, and 14 of the second "
+            "step's 149 new particles end within 10 m of the vent (each moves by a uniform "
+            "fraction of its path from the vent, SPHSolver._follow_supply: spread evenly in "
+            "distance, not in area); ending the paths at a uniform pseudo-time instead, or "
+            "starting them there, moved the excess between the spacings (4 m: +75-87 %)",
+        ),
     ],
 )
 def test_grid_implicit_vent_holds_what_explicit_steps_hold(spacing, duration, step):
@@ -178,7 +188,8 @@ def test_grid_implicit_vent_holds_what_explicit_steps_hold(spacing, duration, st
 
     Measured at 4 m (1 800 s): explicit Euler 630.2 m3, Newton 630.3 m3, Picard (its new
     particles follow the supply with a one-cell kernel, see SPHSolver._implicit_grid)
-    679.3 m3 (+7.8 %); explicit Euler 588 m3 at 2 m (600 s).
+    679.3 m3 (+7.8 %); explicit Euler 588 m3 at 2 m (600 s), 687 m3 at 8 m (1 800 s), where
+    Picard holds 752 m3 (+9.5 %).
     """
     held = _vent_held(spacing, duration, "implicit", step)
     assert held == pytest.approx(_vent_held(spacing, duration, "euler"), rel=0.10)
