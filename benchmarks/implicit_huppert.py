@@ -1,15 +1,14 @@
 """The grid implicit integrator on the Huppert (1982) releases: front errors, steps, Newton work.
 
 Usage: ``python benchmarks/implicit_huppert.py [--cases cv:4,cv:2,cf:4] [--tolerances 0.1]
-[--solves grid] [--steps newton,picard] [--json out.json]``. For each case (``cv`` constant volume, ``cf`` constant flux),
-particle spacing (m) and height solve (``--solves grid,particles`` compares the two
-``numerics.implicit_solve`` in one run) and grid step (``--steps newton,picard``, the
+[--steps newton,picard] [--json out.json]``. For each case (``cv`` constant volume, ``cf``
+constant flux), particle spacing (m) and grid step (``--steps newton,picard``, the
 ``numerics.implicit_step`` values), runs ``scenarios/huppert_*.toml`` with
 ``numerics.integrator = "implicit"`` and prints the moment-front errors at 600 / 1800 / 3600 s, the steps and rejections, the Newton
 iterations and LU factorisations per step, the largest final residual, the step over the explicit
 diffusive limit ``min l^2/D`` (median and maximum over the steps not cut by an output time) and
-the wall time (GMRES iterations and no factorisations for the particle solve). The table in
-``docs/performance.md`` ("The implicit integrator") comes from it.
+the wall time. The tables in ``docs/performance.md`` and ``docs/validation.md`` ("The implicit
+integrator") come from it.
 """
 
 from __future__ import annotations
@@ -55,21 +54,17 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cases", default="cv:4,cv:2,cf:4")
     p.add_argument("--tolerances", default="0.1")
-    p.add_argument("--solves", default="grid", help="comma-separated implicit_solve values")
     p.add_argument("--steps", default="newton", help="comma-separated implicit_step values")
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
     rows = []
     for item in a.cases.split(","):
         case, spacing = item.split(":")
-        for tol, solve, kind in itertools.product(
-            a.tolerances.split(","), a.solves.split(","), a.steps.split(",")
-        ):
+        for tol, kind in itertools.product(a.tolerances.split(","), a.steps.split(",")):
             sc = lh.Scenario.from_toml(ROOT / "scenarios" / f"huppert_{CASES[case]}.toml")
             sc = sc.with_overrides([
                 f"numerics.particle_spacing={spacing}", "numerics.integrator=implicit",
-                f"numerics.implicit_tolerance={tol}", f"numerics.implicit_solve={solve}",
-                f"numerics.implicit_step={kind}",
+                f"numerics.implicit_tolerance={tol}", f"numerics.implicit_step={kind}",
             ])  # fmt: skip
             t0 = time.perf_counter()
             ds = lh.simulate(sc)
@@ -77,7 +72,7 @@ def main(argv=None):
             at = ds.attrs
             steps = at["n_steps"]
             row = dict(
-                case=CASES[case], spacing_m=float(spacing), tolerance=float(tol), solve=solve, step=kind,
+                case=CASES[case], spacing_m=float(spacing), tolerance=float(tol), step=kind,
                 front_error_pct=front_errors(case, sc, ds), steps=steps,
                 rejected=at["implicit_rejected_steps"],
                 iterations_per_step=at["implicit_solve_iterations"] / steps,
@@ -90,7 +85,7 @@ def main(argv=None):
             rows.append(row)
             errs = " / ".join(f"{e:+.2f}" for e in row["front_error_pct"])
             print(
-                f"{row['case']} {spacing} m {solve}/{kind} tol {tol}: fronts {errs} %, {steps} steps "
+                f"{row['case']} {spacing} m {kind} tol {tol}: fronts {errs} %, {steps} steps "
                 f"({row['rejected']} rejected), {row['iterations_per_step']:.1f} Newton it/step, "
                 f"{row['factorisations_per_step']:.1f} LU/step, residual {row['max_residual']:.1e}, "
                 f"dt/limit median {row['ratio_median']:.1f} (max {row['ratio_max']:.1f}), "

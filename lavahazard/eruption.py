@@ -612,7 +612,6 @@ class Eruption:
         if "implicit_steps" in extra:
             ratios = extra.get("dt_over_explicit_uncapped") or [0.0]
             attrs.update(
-                implicit_solve=solver.numerics.implicit_solve,
                 implicit_step=solver.numerics.implicit_step,
                 implicit_solve_iterations=extra.get("solve_iterations", 0),
                 implicit_solve_iterations_per_step=extra.get("solve_iterations", 0)

@@ -810,26 +810,6 @@ SCHEMA: dict[str, dict[str, Key]] = {
             doc="Largest time step allowed.",
             default_doc="no limit",
         ),
-        "max_height_change": Key(
-            "float",
-            to="Numerics",
-            default=0.25,
-            lo=0.0,
-            lo_open=True,
-            hi=10.0,
-            doc="Implicit integrator: largest relative change of a column's height in one step "
-            "(the accuracy controller that picks the step).",
-        ),
-        "max_displacement": Key(
-            "float",
-            to="Numerics",
-            default=4.0,
-            lo=0.0,
-            lo_open=True,
-            hi=1000.0,
-            doc="Implicit integrator: largest move of a particle in one step, "
-            "in smoothing lengths.",
-        ),
         "solver_tolerance": Key(
             "float",
             to="Numerics",
@@ -837,18 +817,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
             lo=0.0,
             lo_open=True,
             hi=0.1,
-            doc="Implicit integrator: relative residual at which the linear (particles) or "
-            "Newton (grid) solve stops.",
-        ),
-        "implicit_solve": Key(
-            "str",
-            to="Numerics",
-            default="grid",
-            choices=("grid", "particles"),
-            doc="Implicit integrator: where the heights are solved: on a background grid of "
-            "cells one particle spacing wide (two-stage L-stable SDIRK, Newton; the particles "
-            "move with the volume that crossed each face), or on the particles (linearised "
-            "backward Euler over the neighbour graph, steps of a few explicit limits).",
+            doc="Implicit integrator, Newton step: relative residual at which each stage's "
+            "Newton solve stops.",
         ),
         "implicit_step": Key(
             "str",
@@ -871,14 +841,6 @@ SCHEMA: dict[str, dict[str, Key]] = {
             doc="Implicit integrator, grid solve: largest local error of a step, as a share of "
             "the lava's volume (the accuracy controller that picks the step; 0.1 keeps the "
             "Huppert fronts within 1 %, docs/performance.md).",
-        ),
-        "emit_per_step": Key(
-            "int",
-            to="Numerics",
-            default=64,
-            lo=1,
-            hi=100000,
-            doc="Implicit integrator, particle solve: particles a vent may emit in one step.",
         ),
         "cell_margin": Key(
             "float",

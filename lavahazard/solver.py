@@ -70,8 +70,8 @@ class LavaProperties:
         return self.density * self.gravity * thickness**3 / (3.0 * self.viscosity)
 
 
-#: Default separation push (local spacings) of the particle gradient's integrators: Euler,
-#: Heun and the implicit particle solve. With the adjoint gradient the 2 cm sheet on 10 degrees
+#: Default separation push (local spacings) of the particle gradient's integrators, Euler and
+#: Heun. With the adjoint gradient the 2 cm sheet on 10 degrees
 #: of tests/stability/test_viscosity_and_thin_flows.py reaches 1.34 h0 at 0.45 and 1.17 h0 at
 #: 0.6, against its bound of 1.25 h0 (docs/physics.md).
 MIN_SEPARATION = 0.6
@@ -84,9 +84,9 @@ MIN_SEPARATION = 0.6
 MIN_SEPARATION_GRID_IMPLICIT = 0.9
 
 
-def default_min_separation(integrator: str, implicit_solve: str = "grid") -> float:
+def default_min_separation(integrator: str) -> float:
     """The separation push (local spacings) a scenario gets when it does not set one."""
-    if integrator == "implicit" and implicit_solve == "grid":
+    if integrator == "implicit":
         return MIN_SEPARATION_GRID_IMPLICIT
     return MIN_SEPARATION
 
@@ -105,7 +105,7 @@ class Numerics:
 
     def __post_init__(self):
         if self.min_separation is None:
-            separation = default_min_separation(self.integrator, self.implicit_solve)
+            separation = default_min_separation(self.integrator)
             object.__setattr__(self, "min_separation", separation)
 
     @property
@@ -144,7 +144,7 @@ class StepCounters:
 REYNOLDS_ADVISORY = 1.0
 REYNOLDS_ADVISORY_SHARE = 0.05
 
-# The grid implicit step (``implicit_solve = "grid"``): the first trial step in explicit
+# The grid implicit step: the first trial step in explicit
 # diffusive limits, the most a step may grow over the last, the fewest cells of window around
 # the lava, the share of the largest height that counts as lava reaching the window's edge, and
 # the points (with a fixed seed) that spread a vent's supply over its area.
@@ -400,24 +400,18 @@ class SPHSolver:
         return gx, gy, mob
 
     def _emission_limit(self):
-        """Longest step (s) that emits at most about one particle per vent.
-
-        ``emit_per_step`` particles per vent with the implicit particle solve.
-        """
-        nm = self.numerics
-        grid = nm.integrator == "implicit" and nm.implicit_solve == "grid"
-        if grid and self.n:
+        """Longest step (s) that emits at most about one particle per vent."""
+        if self.numerics.integrator == "implicit" and self.n:
             # the grid solve feeds the vents' supply in and new particles follow it
             return math.inf
         # The grid solve's first step, with no lava yet to solve for, emits one particle per
         # vent as the explicit integrators do: the particles of a step with no solve stay where
-        # they are born, and emit_per_step of them piled 7.4 m of lava on a 5 m vent (the cliff
-        # hard case, tests/stability) where its steady current is 4.7 m thick. The step is the
+        # they are born, and 64 of them piled 7.4 m of lava on a 5 m vent (the cliff hard case,
+        # tests/stability) where its steady current is 4.7 m thick. The step is the
         # time the curve takes to erupt them, not their volume over the rate at its start,
         # which is unbounded on a curve that opens at zero rate (the whole stretch to the next
         # record in one step, all its lava born on the vent).
-        k = nm.emit_per_step if nm.integrator == "implicit" and not grid else 1
-        volume = k * self.emitter.particle_volume
+        volume = self.emitter.particle_volume
         return min((v.time_to_volume(self.t, volume) for v in self.emitter.vents), default=math.inf)
 
     def _track_reynolds(self, ux, uy, mob):
@@ -485,67 +479,6 @@ class SPHSolver:
             f"{r['thickness']:.3g} m, speed {r['speed']:.3g} m/s): the flow is inertial there "
             "and its speed overestimated; add 'inertia' to [physics] effects"
         )
-
-    def _implicit(self, dt_cap):
-        """Choose ``dt`` by the accuracy controller and return the velocities of the solved surface.
-
-        Returns ``(ux, uy, mob, dt)``: ``u = -M grad S*`` with ``S* = H + h*`` from
-        :func:`lavahazard.sph.implicit.solve_lagrangian` and ``M`` the current mobility; the
-        gradient ``grad S*`` is left in ``self._implicit_gradient`` (for ``inertia``).
-        """
-        from .sph.implicit import solve_lagrangian
-
-        nm = self.numerics
-        n = self.n
-        tz, tgx, tgy = terrain = self._sample(self.x, self.y)
-        _, _, mob = self._surface(self.x, self.y, self.thickness, terrain)
-        diff = mob * self.thickness
-        if nm.max_dt is not None:
-            dt_cap = min(dt_cap, nm.max_dt)
-        explicit = (
-            float(np.min(self.smoothing**2 / np.where(diff > 0.0, diff, np.inf))) if n else math.inf
-        )
-        dt_trial = getattr(self, "_dt_next", nm.c_diff * explicit)
-        dt = min(dt_cap, dt_trial)
-        rejected = False
-        h_reg = self.thickness + 0.1 * nm.particle_thickness
-        # at an active vent the height changes by what the vent adds, not by the solve's error:
-        # the height bound is not applied there (the displacement bound is)
-        judged = ~self._near_active_vent()
-        c = self.counters.extra
-        for _ in range(30):
-            ux, uy, hs, info = solve_lagrangian(
-                self.x, self.y, self.volume, self.thickness, self.smoothing,
-                tz, tgx, tgy, mob, self.cells, dt,
-                well_balanced=nm.well_balanced, correct=nm.gradient_correction,
-                adjoint=nm.gradient_form == "adjoint", tol=nm.solver_tolerance,
-            )  # fmt: skip
-            c["solve_iterations"] = c.get("solve_iterations", 0) + info["iterations"]
-            c["solve_max_residual"] = max(c.get("solve_max_residual", 0.0), info["residual"])
-            change = float(np.max(np.abs(hs - self.thickness)[judged] / h_reg[judged], initial=0.0))
-            move = float(np.max(np.hypot(ux, uy) * dt / self.smoothing))
-            ratio = max(change / nm.max_height_change, move / nm.max_displacement)
-            if ratio <= 1.0 or dt <= self.dt_floor:
-                break
-            c["rejected_steps"] = c.get("rejected_steps", 0) + 1
-            rejected = True
-            dt *= max(0.9 / ratio, 0.1)
-        sgx, sgy = info["grad"]
-        if rejected and dt < self.dt_floor and dt < dt_cap:
-            raise SolverError(
-                f"implicit time step collapsed to {dt:.3e} s (floor {self.dt_floor:.3e} s) "
-                f"at t = {self.t:.6g} s: "
-                f"relative height change {change:.3g}, move {move:.3g} smoothing lengths per step; "
-                "raise [numerics] max_height_change or max_displacement, or the particle spacing"
-            )
-        # next trial step from how close this one came to the bounds (first-order predictor)
-        self._dt_next = dt * min(max(0.9 / max(ratio, 1e-12), 0.2), 2.0)
-        if dt >= dt_cap and not rejected:
-            # a step cut short by an output time says nothing about the next one
-            self._dt_next = max(self._dt_next, dt_trial)
-        self._count_implicit_step(dt, dt_cap, explicit)
-        self._implicit_gradient = (sgx, sgy)
-        return ux, uy, mob, dt
 
     def _implicit_grid(self, dt_cap):
         """The implicit step with the heights solved on a background grid.
@@ -968,8 +901,7 @@ class SPHSolver:
                     non_finite_message(self.t, i, self.n, self.x[i], self.y[i],
                                        self.thickness[i], "volume or thickness")
                 )  # fmt: skip
-            step = self._implicit_grid if self.numerics.implicit_solve == "grid" else self._implicit
-            ux, uy, mob, dt = step(dt_cap)
+            ux, uy, mob, dt = self._implicit_grid(dt_cap)
             gx, gy = self._implicit_gradient
             bad = np.flatnonzero(~(np.isfinite(ux) & np.isfinite(uy)))
             if bad.size:

@@ -200,7 +200,7 @@ KEYS = (
     "physics.effects", "physics.gravity",
     "numerics.particle_spacing", "numerics.integrator", "numerics.c_diff", "numerics.cfl",
     "numerics.max_dt", "numerics.min_dt", "numerics.smoothing_factor", "numerics.accuracy",
-    "numerics.min_separation", "numerics.implicit_solve",
+    "numerics.min_separation", "numerics.implicit_step",
     "output.thickness_threshold", "output.record_interval",
     "initial.shape", "initial.x", "initial.y", "initial.radius", "initial.thickness",
     "initial.x_min", "initial.x_max",

@@ -398,7 +398,7 @@ def test_to_dataset_is_simulate_dataset(over):
     _assert_same_dataset(got, ds)
     assert ": lavahazard.component.LavaFlowSPH (" in got.attrs["history"]
     if "implicit" in over.values():
-        assert got.attrs["implicit_solve"] == "grid" and got.attrs["n_steps"] > 0
+        assert got.attrs["implicit_step"] == "newton" and got.attrs["n_steps"] > 0
 
 
 def test_keyword_component_dataset_is_simulate_dataset(reference):

@@ -183,8 +183,8 @@ def test_the_accuracy_preset_fills_the_same_keys_in_toml_and_component(preset):
 
 def test_a_bad_keyword_names_the_key_the_value_and_the_range():
     grid = plane(shape=SHAPE, spacing=DX, slope_deg=10.0)
-    with pytest.raises(lh.ScenarioError, match=r"max_displacement = 0\.0 is out of range: must "):
-        LavaFlowSPH(grid, max_displacement=0.0)
+    with pytest.raises(lh.ScenarioError, match=r"solver_tolerance = 0\.0 is out of range: must "):
+        LavaFlowSPH(grid, solver_tolerance=0.0)
     with pytest.raises(lh.ScenarioError, match=r"implicit_tolerance = 2\.0 .* in \(0, 1\]"):
         LavaFlowSPH(grid, implicit_tolerance=2.0)
     with pytest.raises(TypeError, match="did you mean 'c_diff'"):

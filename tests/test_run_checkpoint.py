@@ -131,10 +131,10 @@ def _stop_after_checkpoint(monkeypatch, k):
         ("heun", "", None),
         ("euler", "", ["cooling", "solidification", "crust", "heat_diffusion",
                        "temperature_viscosity", "bingham"]),
-        ("implicit", 'implicit_solve = "grid"', None),
-        ("implicit", 'implicit_solve = "particles"', None),
+        ("implicit", 'implicit_step = "newton"', None),
+        ("implicit", 'implicit_step = "picard"', None),
     ],
-    ids=["euler", "heun", "euler-every-heat-effect", "implicit-grid", "implicit-particles"],
+    ids=["euler", "heun", "euler-every-heat-effect", "implicit-newton", "implicit-picard"],
 )  # fmt: skip
 def test_resumed_run_equals_the_uninterrupted_one(tmp_path, monkeypatch, integrator, numerics,
                                                   effects):  # fmt: skip

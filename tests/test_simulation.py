@@ -151,10 +151,10 @@ def test_a_runaway_particle_stops_the_run_with_where_it_was(integrator):
     [
         {"integrator": "euler"},
         {"integrator": "heun"},
-        {"integrator": "implicit", "implicit_solve": "grid"},
-        {"integrator": "implicit", "implicit_solve": "particles"},
+        {"integrator": "implicit", "implicit_step": "newton"},
+        {"integrator": "implicit", "implicit_step": "picard"},
     ],
-    ids=["euler", "heun", "implicit-grid", "implicit-particles"],
+    ids=["euler", "heun", "implicit-newton", "implicit-picard"],
 )
 def test_a_non_finite_state_stops_with_time_particle_and_position(numerics):
     """A particle whose volume is NaN (a corrupted state) makes its neighbours' velocities
@@ -207,16 +207,15 @@ def test_maps_with_a_non_finite_value_are_not_handed_on():
     "numerics",
     [
         {"integrator": "euler"},
-        {"integrator": "implicit", "implicit_solve": "grid", "implicit_step": "picard"},
-        {"integrator": "implicit", "implicit_solve": "particles"},
+        {"integrator": "implicit", "implicit_step": "newton"},
+        {"integrator": "implicit", "implicit_step": "picard"},
     ],
-    ids=["euler", "implicit-picard", "implicit-particles"],
+    ids=["euler", "implicit-newton", "implicit-picard"],
 )
 def test_a_curve_opening_at_zero_rate_erupts_particle_by_particle(numerics):
     """An effusion curve that opens at zero rate, Q = 5 m3/s t / 3600 s: the first particle of
     ``V`` m3 is due at ``sqrt(2 V 3600 s / 5 m3/s)`` (the integral of the ramp), and the first
-    step ends there with one particle (``emit_per_step`` with the particle solve), however far
-    the next record lies, rather than at the record with all the lava erupted till then born
+    step ends there with one particle, however far the next record lies, rather than at the record with all the lava erupted till then born
     on the vent."""
     from lavahazard.simulation import build_solver
 
@@ -229,7 +228,6 @@ def test_a_curve_opening_at_zero_rate_erupts_particle_by_particle(numerics):
     solver, _, _ = build_solver(sc)
     solver.prepare()
     vp = solver.emitter.particle_volume
-    k = solver.numerics.emit_per_step if numerics.get("implicit_solve") == "particles" else 1
     dt = solver.step(3600.0)
-    assert dt == pytest.approx(np.sqrt(2.0 * k * vp * 3600.0 / 5.0), rel=1e-9)
-    assert solver.n == k
+    assert dt == pytest.approx(np.sqrt(2.0 * vp * 3600.0 / 5.0), rel=1e-9)
+    assert solver.n == 1

@@ -88,7 +88,7 @@ def _implicit_rows(s: float) -> list[Row]:
     return [
         Row("implicit", "integrator", implicit),
         Row("implicit tol=0.3", "integrator", {**implicit, "implicit_tolerance": 0.3}),
-        Row("implicit particles", "integrator", {**implicit, "implicit_solve": "particles"}),
+        Row("implicit picard", "integrator", {**implicit, "implicit_step": "picard"}),
     ]
 
 

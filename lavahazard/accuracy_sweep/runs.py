@@ -114,7 +114,7 @@ def run_case(case: Case, numerics: dict, time_limit: float | None = None) -> tup
     if nm.min_separation is None:  # the integrator's default, as the solver got it
         from ..solver import default_min_separation
 
-        push = default_min_separation(nm.integrator, nm.implicit_solve)
+        push = default_min_separation(nm.integrator)
         nm = dataclasses.replace(nm, min_separation=push)
     return out, nm
 

@@ -173,7 +173,9 @@ def _vent_held(spacing, duration, integrator, step="newton"):
         (4.0, 1800.0, "newton"),
         (8.0, 1800.0, "picard"),
         _expected_failure(
-            8.0, 1800.0, "newton",
+            8.0,
+            1800.0,
+            "newton",
             reason="Newton step at 8 m: 1 495 m3 within 10 m of the vent against explicit "
             "Euler's 687 m3 (+118 %); it takes the 1 800 s in two steps, and 14 of the second "
             "step's 149 new particles end within 10 m of the vent (each moves by a uniform "
@@ -210,7 +212,7 @@ def test_grid_implicit_constant_volume_at_2m_takes_long_steps(step):
     sc, ds = _run("constant_volume", 2.0, step=step)
     _check_constant_volume(sc, ds)
     a = ds.attrs
-    assert a["implicit_solve"] == "grid"
+    assert a["implicit_step"] == step
     assert a["implicit_dt_over_explicit_limit_median"] >= 20.0
     assert a["n_steps"] < 30
 
@@ -298,49 +300,6 @@ def test_grid_implicit_is_stable_for_absurd_steps(dt, step):
         assert solver.volume_error() <= 1e-12
     assert solver.counters.n_steps <= 3600.0 / dt + 1
     assert solver.outflow_volume == 0.0
-    r2 = (
-        np.sum(solver.volume * ((solver.x - 200.0) ** 2 + (solver.y - 200.0) ** 2))
-        / solver.volume.sum()
-    )
-    r = np.sqrt(r2 / an.CONSTANT_VOLUME_MOMENT)
-    assert 60.0 < r < 160.0
-
-
-@pytest.mark.parametrize("dt", [600.0, 3600.0])
-def test_implicit_is_stable_for_absurd_steps(dt):
-    """Particle solve (``implicit_solve = "particles"``): trial steps of 600 s and 3600 s (10^4-10^5 times the explicit limit at the start) with the
-    height controller off: only the displacement bound (4 smoothing lengths a step) is left.
-
-    Measured: with that bound removed too, 600 s steps throw 12 % of the volume off the raster
-    (the linearised heights are no longer valid for moves of many smoothing lengths); the
-    displacement bound is what makes every step size safe."""
-    sc = lh.Scenario.from_toml(ROOT / "scenarios" / "huppert_constant_volume.toml").with_overrides([
-        "numerics.particle_spacing=4.0", "numerics.integrator=implicit",
-        "numerics.max_height_change=10.0", "numerics.implicit_solve=particles",
-    ])  # fmt: skip
-    solver, _, _ = build_solver(sc)
-    explicit = float(np.min(solver.smoothing**2 / solver.lava.diffusivity(solver.thickness)))
-    assert dt / explicit > 1e3
-    while solver.t < 3600.0 - 1e-9:
-        solver._dt_next = dt  # force the step: no growth from a small first step
-        solver.step(3600.0 - solver.t)
-        for a in (solver.x, solver.y, solver.thickness, solver.ux, solver.uy):
-            assert np.all(np.isfinite(a))
-        assert solver.volume_error() <= 1e-12
-    assert solver.counters.n_steps <= 200
-    extra = solver.counters.extra
-    assert extra["dt_over_explicit_min"] > 0.0
-    if dt < 3600.0:
-        # the 600 s steps not cut by the end of the run reach 10^3 explicit limits (measured
-        # 1 059 at their largest)
-        assert max(extra["dt_over_explicit_uncapped"]) > 1e3
-    else:
-        # one step is the whole run (cut at 3600 s, so not among the uncapped ones): measured
-        # 6 353 explicit limits
-        assert solver.counters.n_steps == 1
-        assert extra["dt_over_explicit_min"] > 1e3
-    assert solver.outflow_volume == 0.0  # nothing thrown off the 400 m raster
-    # the lava still spreads, and not beyond what is physical (the exact front is 128 m at 3600 s)
     r2 = (
         np.sum(solver.volume * ((solver.x - 200.0) ** 2 + (solver.y - 200.0) ** 2))
         / solver.volume.sum()
