@@ -72,9 +72,9 @@ def velocities(solver, x, y, smoothing, density_l=None, adapt=0):
             xo, yo, vo, lo, *args, h, True, nm.smoothing_factor, solver.l_min, solver.l_max
         )
     column_thickness(xo, yo, vo, lo if density_l is None else np.full(n, density_l), *args, h)
-    tz, tgx, tgy = solver._sample(xo, yo)
+    tz, tgx, tgy = solver.terrain_at(xo, yo)
     gx, gy, mob, px, py = (np.empty(n) for _ in range(5))
-    mu, tau = solver._rheology_arrays()
+    mu, tau = solver.rheology_arrays()
     surface_gradient(
         xo, yo, vo, h, lo, tz, tgx, tgy, *args, nm.well_balanced, nm.gradient_correction,
         nm.gradient_form == "adjoint", gx, gy,

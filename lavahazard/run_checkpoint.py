@@ -68,9 +68,11 @@ CHECKPOINT_EVERY_S = 600.0
 #: ``_explicit_args``, a cache of them).
 REBUILT = {
     "solver": {
-        "terrain", "lava", "numerics", "effects", "emitter", "_fields", "_explicit_args",
+        "terrain", "lava", "numerics", "effects", "emitter", "grid_step", "_fields",
+        "_explicit_args",
     },
     "emitter": {"vents"},
+    "grid_step": set(),
     "recorder": {"terrain"},
     "budget": set(),
 }  # fmt: skip
@@ -193,6 +195,8 @@ def _decode(owner, name, spec, arrays):
 
 def _objects(solver, recorder, budget=None):
     objects = {"solver": solver, "emitter": solver.emitter, "recorder": recorder}
+    if solver.grid_step is not None:  # the implicit step's controller
+        objects["grid_step"] = solver.grid_step
     if budget is not None:
         objects["budget"] = budget
     return objects

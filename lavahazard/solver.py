@@ -10,9 +10,11 @@ emit the particles now due. The effects a scene asks for (:class:`lavahazard.eff
 add their work between (4) and (5): heat loss and exchange, temperature-dependent
 viscosity, freezing into the terrain. The explicit integrators take whole steps in one
 compiled loop (:mod:`lavahazard.sph.explicit`), which :meth:`SPHSolver.advance` calls once
-for many steps; the implicit integrator's steps are driven from here, each loop over
-particles or cells a Numba kernel of :mod:`lavahazard.sph`, :mod:`lavahazard.physics` or
-:mod:`lavahazard.lubrication_grid`.
+for many steps; the implicit integrator's steps are driven from here, one at a time: its step
+object (:class:`lavahazard.grid_step.GridStep`) reads the state and returns what the step
+produced, and the solver applies it (heat, freezing, the moves, the new particles). Each loop
+over particles or cells is a Numba kernel of :mod:`lavahazard.sph`, :mod:`lavahazard.physics`
+or :mod:`lavahazard.lubrication_grid`.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 from ._jit import threads_for
 from .effects import Effects
 from .errors import SolverError
+from .grid_step import GridStep
 from .scenario import parameters
 from .sph.density import column_thickness
 from .sph.motion import (
@@ -78,7 +81,7 @@ MIN_SEPARATION = 0.6
 #: Default of the implicit grid solve, whose particles move with the grid's solved lava, not
 #: with their own gradient: nothing but the push keeps them from crowding below the grid's cell,
 #: so it spaces them by the grid's thickness and reaches most of a spacing
-#: (:meth:`SPHSolver._grid_push`). At 0.45, the first 2.5 days of the crusted ten-day scene
+#: (:meth:`lavahazard.grid_step.GridStep._push`). At 0.45, the first 2.5 days of the crusted ten-day scene
 #: (Picard step) crowded 24 particles within 2 m at the cone's foot (SPH thickness 113 m, the
 #: grid's 10 m cells 33 m); at 0.9 the thickest particle was 20 m and the thickest cell 16 m.
 MIN_SEPARATION_GRID_IMPLICIT = 0.9
@@ -143,26 +146,6 @@ class StepCounters:
 #: vent's emission noise; a watery or fast-fed flow exceeds it over much of its volume.
 REYNOLDS_ADVISORY = 1.0
 REYNOLDS_ADVISORY_SHARE = 0.05
-
-# The grid implicit step: the first trial step in explicit
-# diffusive limits, the most a step may grow over the last, the fewest cells of window around
-# the lava, the share of the largest height that counts as lava reaching the window's edge, and
-# the points (with a fixed seed) that spread a vent's supply over its area.
-GRID_FIRST_STEP = 10.0
-GRID_MAX_GROWTH = 3.0
-GRID_MIN_MARGIN = 4
-GRID_EDGE_FRACTION = 1e-6
-GRID_SUPPLY_POINTS = 256
-GRID_SUPPLY_SEED = 0
-GRID_NEWTON_ACCEPT = 1.0e3  # a stage is converged at this many times solver_tolerance
-# Share of a cell's larger height below which the Picard step's transport does not let the
-# height fall in the map's velocity (lavahazard.lubrication_grid.transport): with velocities
-# frozen over a long step a cell can drain almost completely, and the speed of a point in an
-# emptied cell diverges.
-GRID_DRAINED_FLOOR = 0.1
-# Share of a particle's SPH thickness below which the grid's thickness under it at a step's
-# end counts as none: the particle's heat and push then see its SPH thickness.
-GRID_THIN_FRACTION = 1e-6
 
 _BASE_FIELDS = ("x", "y", "volume", "thickness", "smoothing", "ux", "uy")
 
@@ -232,6 +215,8 @@ class SPHSolver:
         self.travelled = 0.0
         self.reynolds = {"max": 0.0, "share_time": 0.0}
         self.cells = None
+        # the implicit integrator's step and its controller (lavahazard.grid_step)
+        self.grid_step = GridStep() if numerics.integrator == "implicit" else None
         self._mu = np.array([lava.viscosity], dtype=np.float64)
         self._tau = np.array([lava.yield_strength if fx.bingham else 0.0], dtype=np.float64)
         for name in self._fields:
@@ -320,7 +305,8 @@ class SPHSolver:
         c = self.cells
         return c.cell_start, c.x_min, c.y_min, c.cell_size, c.n_cx, c.n_cy
 
-    def _sample(self, x, y):
+    def terrain_at(self, x, y):
+        """Terrain elevation (m) and gradient (1) at points ``(x, y)`` (m): ``(z, gx, gy)``."""
         ta = self.terrain
         n = x.shape[0]
         return sample_terrain(
@@ -347,7 +333,7 @@ class SPHSolver:
         )  # fmt: skip
         return extra
 
-    def _rheology_arrays(self):
+    def rheology_arrays(self):
         """Viscosity and yield strength, per particle when they follow temperature."""
         fx, lava = self.effects, self.lava
         if not fx.temperature_viscosity:
@@ -377,27 +363,26 @@ class SPHSolver:
             )
         return mu, tau
 
-    def _surface(self, x, y, thickness, terrain=None, push=True):
-        """Free-surface gradient and mobility at the particles (the cell list must be current).
+    def surface_mobility(self, terrain):
+        """The particles' mobility (m s-1) on their SPH free surface (the cell list current).
 
-        ``terrain`` is ``(z, gx, gy)`` at the particles when the caller has sampled it already.
-        ``push``: also the separation push (``self._push``; zero without).
+        ``terrain`` is ``(z, gx, gy)`` at the particles (:meth:`terrain_at`). For laws whose
+        mobility depends on the slope (Bingham).
         """
         nm = self.numerics
         lava = self.lava
-        n = x.shape[0]
-        tz, tgx, tgy = self._sample(x, y) if terrain is None else terrain
+        n = self.n
+        tz, tgx, tgy = terrain
         gx, gy, mob = np.empty(n), np.empty(n), np.empty(n)
         px, py = np.empty(n), np.empty(n)
-        mu, tau = self._rheology_arrays()
+        mu, tau = self.rheology_arrays()
         surface_gradient(
-            x, y, self.volume, thickness, self.smoothing, tz, tgx, tgy, *self._cell_args(),
-            nm.well_balanced, nm.gradient_correction, nm.gradient_form == "adjoint", gx, gy,
-            self.effects.rheology, lava.density, lava.gravity, mu, tau, mob,
-            nm.min_separation if push else 0.0, nm.particle_spacing**2, px, py,
+            self.x, self.y, self.volume, self.thickness, self.smoothing, tz, tgx, tgy,
+            *self._cell_args(), nm.well_balanced, nm.gradient_correction,
+            nm.gradient_form == "adjoint", gx, gy, self.effects.rheology, lava.density,
+            lava.gravity, mu, tau, mob, 0.0, nm.particle_spacing**2, px, py,
         )  # fmt: skip
-        self._push = (px, py)
-        return gx, gy, mob
+        return mob
 
     def _emission_limit(self):
         """Longest step (s) that emits at most about one particle per vent."""
@@ -480,319 +465,12 @@ class SPHSolver:
             "and its speed overestimated; add 'inertia' to [physics] effects"
         )
 
-    def _implicit_grid(self, dt_cap):
-        """The implicit step with the heights solved on a background grid.
-
-        The particles are deposited on cells one particle spacing wide (each spread over its
-        smoothing length), the lubrication equation is advanced there by two-stage L-stable
-        SDIRK with the vents' supply (:func:`lavahazard.lubrication_grid.advance`), and the
-        particles move along the mass-preserving map that the faces' volumes define
-        (:func:`lavahazard.lubrication_grid.transport`). The step is the longest whose local
-        error estimate stays below ``implicit_tolerance`` of the volume. Returns
-        ``(ux, uy, mob, dt)`` with ``u`` the step's mean velocity (displacement over ``dt``).
-        """
-        from .lubrication_grid import (
-            LubricationGrid,
-            advance,
-            advance_picard,
-            deposit_kernels,
-            fill_dry,
-            flow_at,
-            transport,
-        )
-
-        nm, lava = self.numerics, self.lava
-        picard = nm.implicit_step == "picard"
-        n = self.n
-        terrain = self._sample(self.x, self.y)
-        mob = self._grid_mobility(terrain)
-        if nm.max_dt is not None:
-            dt_cap = min(dt_cap, nm.max_dt)
-        diff = mob * self.thickness
-        explicit = (
-            float(np.min(self.smoothing**2 / np.where(diff > 0.0, diff, np.inf))) if n else math.inf
-        )
-        first = GRID_FIRST_STEP * explicit if math.isfinite(explicit) else dt_cap
-        dt_trial = getattr(self, "_dt_next", None) or first
-        # no trial below the floor: a step the controller finds accurate there is taken at
-        # the floor, one it does not is the collapse reported below
-        dt = min(dt_cap, max(dt_trial, self.dt_floor))
-        cell = nm.particle_spacing
-        # each particle's mobility coefficient c = M / h^2 (K = c h^3), volume-weighted per cell
-        coef_p = mob / self.thickness**2
-        default_coef = lava.density * lava.gravity / (3.0 * lava.viscosity)
-        # each particle spread over its own smoothing length (at least a cell)
-        rad = np.maximum(self.smoothing, cell)
-        reach_l = int(math.ceil(float(rad.max(initial=cell)) / cell))
-        margin = max(getattr(self, "_grid_margin", GRID_MIN_MARGIN), reach_l + GRID_MIN_MARGIN)
-        c = self.counters.extra
-        rejected = False
-        window_margin = None
-        for _ in range(40):
-            if margin != window_margin:  # a retry with a shorter step keeps the window
-                window_margin = margin
-                win, sink, bed = self._grid_window(cell, margin)
-                shape = (win.n_rows, win.n_cols)
-                args = (win.x0, win.y0, cell, win.n_rows, win.n_cols)
-                weights = np.stack([self.volume / cell**2, self.volume * coef_p, self.volume])
-                h0, vc, vv = deposit_kernels(self.x, self.y, rad, weights, *args,
-                                             np.zeros((3,) + shape))  # fmt: skip
-                wet = vv > 0.0
-                coef = fill_dry(vc / np.where(wet, vv, 1.0), wet, default_coef, margin)
-            supply = self._vent_supply(win, self.t, self.t + dt) / dt
-            op = LubricationGrid(win, bed, coef, supply, sink)
-            if picard:
-                res = advance_picard(op, h0.ravel(), dt)
-            else:
-                res = advance(op, h0.ravel(), dt, tol=nm.solver_tolerance)
-            c["solve_iterations"] = c.get("solve_iterations", 0) + res.iterations
-            c["solve_factorisations"] = c.get("solve_factorisations", 0) + res.factorisations
-            c["solve_max_residual"] = max(c.get("solve_max_residual", 0.0), res.residual)
-            c["backward_euler_steps"] = c.get("backward_euler_steps", 0) + int(res.backward_euler)
-            if self._grid_reaches_edge(res.h_end, sink) and margin < max(shape):
-                margin *= 2  # the lava reached the window's edge: a wider window, same step
-                continue
-            # a step whose Newton iteration did not converge (a step far too long: the stage
-            # nears the degenerate steady state) is rejected like an inaccurate one
-            converged = res.residual <= GRID_NEWTON_ACCEPT * nm.solver_tolerance
-            ratio = res.error / nm.implicit_tolerance if converged else 4.0
-            # Below the explicit limit the SDIRK2 estimate no longer falls with dt: the
-            # deposit's short-wave noise relaxes within any step and sets a floor; such a step
-            # is as accurate as an explicit one and is taken (if Newton converged). The Picard
-            # estimate (predictor against corrector) falls with dt to zero and has no floor:
-            # its steps are judged by the estimate alone, which also keeps a lone particle
-            # (whose smoothing length, l_max, makes the explicit limit long) from accepting a
-            # long first step.
-            trust = converged and not picard
-            if ratio <= 1.0 or (trust and dt <= explicit):
-                break
-            if dt <= self.dt_floor:
-                raise SolverError(
-                    f"implicit time step collapsed: at t = {self.t:.6g} s a step of {dt:.3e} s "
-                    f"(the floor {self.dt_floor:.3e} s, [numerics] min_dt or the scene's own) "
-                    f"has a local error of {res.error:.3g} of the volume, above the bound "
-                    f"{nm.implicit_tolerance:g}"
-                    + ("" if converged else " (its Newton iteration did not converge)")
-                    + "; lower [numerics] min_dt, raise implicit_tolerance, or raise the "
-                    "particle spacing"
-                )
-            floor = max(self.dt_floor, explicit if trust else 0.0)
-            c["rejected_steps"] = c.get("rejected_steps", 0) + 1
-            rejected = True
-            # the retry from the error as if first order: near fronts and freezing lobes the
-            # estimate falls about as dt (0.114, 0.101, 0.094 at 121, 103, 92 s on the ten-day
-            # scene), and the second-order rule, 0.9 / sqrt(ratio), took up to three tries
-            dt = max(dt * min(max(0.9 / ratio, 0.1), 0.9), min(floor, dt))
-        h_start, h_end = h0.ravel(), res.h_end.ravel()
-        # the Picard step's frozen velocities can drain a cell almost completely, where the
-        # map's speed diverges: its transport bounds the height and the sub-steps. The Newton
-        # step's does neither: bounding them put its 4 m constant-flux front within 0.1 % of
-        # Huppert's (+19 % at 600 s without), but spiked the recorded maximum thickness by 13 %
-        # (tests/test_recording.py) and piled its new particles on the nodata-hole case's vent.
-        # The Picard step's points also take the sub-cell part of the velocity, which parts the
-        # crowds a cell-wide gather leaves together (lubrication_grid.transport); the Newton
-        # step's floor of 0 makes that part diverge in the cells filling from dry.
-        if picard:
-            paths = dict(floor=GRID_DRAINED_FLOOR, min_substep=None, subcell=True)
-        else:
-            paths = dict(floor=0.0, min_substep=0.0, subcell=False)
-        new_x, new_y = transport(op, self.x, self.y, rad, res.moved, h_start, h_end, **paths)
-        # the lubrication law's range is judged on the grid's velocity at the step's end, where
-        # the solve leaves the lava: the particles' SPH velocity after a long step reflects their
-        # disorder, and the grid's at the step's start sees the lava just erupted as a spike on
-        # the vent (619 and 207 m/s at the 2 m constant-flux vent: false advisories, 7.9 % and
-        # 7.6 % of the volume; none from the step's end); with it, the grid's thickness under
-        # each particle at the step's end (the SPH one where none). The Picard step's fluxes
-        # are those it applied, its face volumes over dt: the lubrication fluxes at its end
-        # heights are not what a linearised step moved, and where its end leaves a steep
-        # surface on thin cells they gave speeds of 10^4 m/s (a reduced Reynolds number up to
-        # 1.8 10^5 in four days of the ten-day scene, a false advisory on 6 % of the lava;
-        # 1.0 10^3 and none from the applied fluxes)
-        applied = res.moved / dt if picard else None
-        ux_end, uy_end, he = flow_at(op, new_x, new_y, rad, h_end, fluxes=applied)
-        self._reynolds_velocity = (ux_end, uy_end)
-        # where the grid leaves (almost) no lava under a particle, its own SPH thickness: a
-        # grid thickness of 1e-11 m under a 3.7 m column froze it at once and made its push's
-        # area V/h overflow (three times in three days of the ten-day scene)
-        he = np.where(he > GRID_THIN_FRACTION * self.thickness, he, self.thickness)
-        if self.effects.cooling:
-            # a step's cooling sees the thickness at the step's end, where the solve leaves the
-            # lava (the new level, as for the heights): a spreading lobe thins within a long
-            # step, and its start's thickness cools it too slowly. Six hours of the ten-day
-            # scene with cooling and solidification, no latent heat, 10 m: the runout 580 m
-            # from the start's thickness, 400 m from the end's, explicit Euler's 370 m.
-            self._cooling_thickness = he
-        # the separation push, at the positions the particles reach, spaced by the grid's lava
-        self._push = self._grid_push(new_x, new_y, he)
-        dxp, dyp = new_x - self.x, new_y - self.y
-        # the window for the next step: wide enough for this step's moves, twice over
-        reach = float(np.max(np.hypot(dxp, dyp), initial=0.0)) / cell
-        self._grid_margin = max(GRID_MIN_MARGIN, int(math.ceil(2.0 * reach)) + 2)
-        # the new particles follow the supply with the median kernel (Newton) or one cell's
-        # (Picard): a kernel over the vent averages a flow diverging from it to nothing, and
-        # the step's eruption stays on the vent. Constant flux, 10 m3/s, 4 m, 1800 s, lava within
-        # 10 m of the vent: explicit Euler 630.2 m3, Picard 679.3 m3, Newton 630.3 m3 (the case
-        # of tests/validation/test_implicit.py).
-        follow = cell if picard else float(np.median(rad))
-        self._grid_last = (op, res.moved, h_start, h_end, follow, paths)
-        # second-order local error ~ dt^2: next step from how close this one came to the bound
-        self._dt_next = max(
-            dt * min(max(0.9 / math.sqrt(max(ratio, 1e-12)), 0.2), GRID_MAX_GROWTH),
-            0.0 if picard else explicit,
-        )
-        if dt >= dt_cap and not rejected:
-            self._dt_next = max(self._dt_next, dt_trial)
-        self._count_implicit_step(dt, dt_cap, explicit)
-        ux, uy = dxp / dt, dyp / dt
-        safe = np.where(mob > 0.0, mob, np.inf)
-        self._implicit_gradient = (-ux / safe, -uy / safe)
-        return ux, uy, mob, dt
-
-    def _grid_mobility(self, terrain):
-        """The particles' mobility (m s-1) for the grid step; ``terrain`` is ``(z, gx, gy)``.
-
-        The grid solves its own surface, so the SPH gradient is needed only by a law whose
-        mobility depends on the slope (Bingham); the others take
-        :func:`lavahazard.sph.motion.column_mobility`. The separation push is taken at the
-        step's end, spaced by the grid's thickness (:meth:`_grid_push`).
-        """
-        if self.effects.bingham:
-            return self._surface(self.x, self.y, self.thickness, terrain, push=False)[2]
-        from .sph.motion import column_mobility
-
-        lava = self.lava
-        mu, tau = self._rheology_arrays()
-        return column_mobility(
-            self.thickness, terrain[1], terrain[2], self.effects.rheology, lava.density,
-            lava.gravity, mu, tau, np.empty(self.n),
-        )  # fmt: skip
-
-    def _grid_push(self, x, y, thickness):
-        """The separation push (m) of the grid step, at its end positions ``(x, y)`` (m).
-
-        Pairs closer than ``min_separation`` local spacings ``sqrt(V / h)`` are pushed apart
-        (:func:`lavahazard.sph.motion.separation_pushes`), with ``h`` the grid's ``thickness``
-        (m) under each particle rather than the SPH one. The grid step moves the particles
-        with a velocity smooth over a cell, and neither the deposit nor the solve sees how they
-        lie within one: particles that the transport brings together stay together, their SPH
-        thickness grows with their crowding, and a push spaced by that thickness never parts a
-        crowd of even density (its spacing shrinks with the crowd). Spaced by the lava the grid
-        holds, a crowd denser than that lava is parted.
-        """
-        from .sph.motion import separation_pushes
-
-        nm = self.numerics
-        n = x.shape[0]
-        px, py = np.zeros(n), np.zeros(n)
-        if nm.min_separation <= 0.0 or n == 0:
-            return px, py
-        area_ref = nm.particle_spacing**2
-        reach = nm.min_separation * math.sqrt(area_ref)
-        cl = build_cell_list(x, y, reach)
-        o = cl.order
-        spx, spy = separation_pushes(
-            x[o], y[o], self.volume[o] / thickness[o], cl.cell_start, cl.x_min, cl.y_min,
-            cl.cell_size, cl.n_cx, cl.n_cy, nm.min_separation, area_ref, np.empty(n),
-            np.empty(n),
-        )  # fmt: skip
-        px[o], py[o] = spx, spy
-        return px, py
-
-    def _count_implicit_step(self, dt, dt_cap, explicit):
-        """Counters of an implicit step: steps, capped steps, the step over the explicit limit."""
-        cnt = self.counters
-        c = cnt.extra
-        if dt >= dt_cap:
-            cnt.n_capped += 1
-        c["implicit_steps"] = c.get("implicit_steps", 0) + 1
-        if math.isfinite(explicit) and explicit > 0.0:
-            r = dt / explicit
-            c["dt_over_explicit_sum"] = c.get("dt_over_explicit_sum", 0.0) + r
-            c["dt_over_explicit_min"] = min(c.get("dt_over_explicit_min", math.inf), r)
-            if dt < dt_cap:
-                c.setdefault("dt_over_explicit_uncapped", []).append(r)
-
-    def _grid_window(self, cell, margin):
-        """Cells (of side ``cell``, on a lattice anchored at the terrain's origin) around the lava.
-
-        The bounding box of the particles and the active vents, padded by ``margin`` cells and
-        clipped to one ring beyond the raster. Returns ``(grid, sink, bed)``: cells beyond the
-        raster or nearest a closed (nodata, sea) node are sinks.
-        """
-        from .lubrication_grid import CellGrid
-
-        ta = self.terrain
-        xs, ys = [self.x], [self.y]
-        for v in self.emitter.vents:
-            if v.erupts_after(self.t):
-                x_lo, x_hi, y_lo, y_hi = v.reach()
-                xs.append(np.array([x_lo, x_hi]))
-                ys.append(np.array([y_lo, y_hi]))
-        xa, ya = np.concatenate(xs), np.concatenate(ys)
-        n_rows_t, n_cols_t = ta.elevation.shape
-        width, height = (n_cols_t - 1) * ta.dx, (n_rows_t - 1) * ta.dx
-        last_c = int(math.ceil(width / cell))  # cells 0 .. last_c - 1 cover the raster
-        last_r = int(math.ceil(height / cell))
-        c0 = max(int(math.floor((xa.min() - ta.x0) / cell)) - margin, -1)
-        c1 = min(int(math.floor((xa.max() - ta.x0) / cell)) + margin + 1, last_c + 1)
-        r0 = max(int(math.floor((ya.min() - ta.y0) / cell)) - margin, -1)
-        r1 = min(int(math.floor((ya.max() - ta.y0) / cell)) + margin + 1, last_r + 1)
-        grid = CellGrid(ta.x0 + c0 * cell, ta.y0 + r0 * cell, cell, r1 - r0, c1 - c0)
-        cx, cy = grid.centres
-        xx, yy = np.meshgrid(cx, cy)
-        bed = self._sample(xx.ravel(), yy.ravel())[0].reshape(xx.shape)
-        sink = outside_mask(
-            xx.ravel(), yy.ravel(), ta.closed, ta.x0, ta.y0, ta.dx,
-            np.empty(xx.size, dtype=np.bool_),
-        ).reshape(xx.shape)  # fmt: skip
-        return grid, sink, bed
-
-    def _grid_reaches_edge(self, h, sink):
-        """True if lava stands in the window's outermost ring where that ring is not a sink."""
-        ring = np.zeros(h.shape, dtype=bool)
-        ring[0, :] = ring[-1, :] = ring[:, 0] = ring[:, -1] = True
-        ring &= ~sink
-        return bool(np.any(h[ring] > GRID_EDGE_FRACTION * max(float(h.max()), 1e-30)))
-
-    def _vent_supply(self, win, t0, t1):
-        """Volume (m) per cell the vents erupt between ``t0`` and ``t1``, as a thickness.
-
-        Each vent's exact volume is spread over a fixed set of points uniform in its area
-        (cloud-in-cell).
-        """
-        from .lubrication_grid import deposit
-
-        out = np.zeros((win.n_rows, win.n_cols))
-        rng = np.random.default_rng(GRID_SUPPLY_SEED)
-        for v in self.emitter.vents:
-            dv = v.volume_between(t0, t1)
-            if dv <= 0.0:
-                continue
-            px, py = v.sample(rng, GRID_SUPPLY_POINTS)
-            w = np.full(px.size, dv / (px.size * win.dx**2))
-            deposit(px, py, w, win.x0, win.y0, win.dx, win.n_rows, win.n_cols, out)
-        return out
-
-    def _near_active_vent(self):
-        """True for particles within one smoothing length of an erupting vent's area."""
-        near = np.zeros(self.n, dtype=np.bool_)
-        for v in self.emitter.vents:
-            if v.rate(self.t) <= 0.0:
-                continue
-            reach = v.radius + self.l0
-            px, py = self.x - v.x, self.y - v.y
-            if v.is_fissure:
-                ex, ey = v.x2 - v.x, v.y2 - v.y
-                s = np.clip((px * ex + py * ey) / (ex * ex + ey * ey), 0.0, 1.0)
-                px, py = px - s * ex, py - s * ey
-            near |= px * px + py * py <= reach * reach
-        return near
-
     # -- effects ---------------------------------------------------------------------------
-    def _heat(self, dt, ux, uy):
+    def _heat(self, dt, ux, uy, thickness):
         """Heat exchange between neighbours, then surface and basal losses, over ``dt``.
 
-        ``ux, uy`` (m s-1) is the step's velocity, which opens the crust (effect ``crust``).
+        ``ux, uy`` (m s-1) is the step's velocity, which opens the crust (effect ``crust``);
+        the surface and basal losses see the columns' ``thickness`` (m).
         """
         fx, lava = self.effects, self.lava
         if fx.heat_diffusion:
@@ -812,9 +490,8 @@ class SPHSolver:
             )
         from .physics.thermal import cool
 
-        # the grid implicit step leaves the thickness at its end (see _implicit_grid)
         args = (
-            self.__dict__.pop("_cooling_thickness", self.thickness), self.temperature, dt,
+            thickness, self.temperature, dt,
             lava.density, lava.cooling_heat_capacity, lava.ambient_temperature,
             lava.emissivity, lava.convective_coefficient,
             lava.ground_conductivity / lava.ground_layer,
@@ -901,8 +578,8 @@ class SPHSolver:
                     non_finite_message(self.t, i, self.n, self.x[i], self.y[i],
                                        self.thickness[i], "volume or thickness")
                 )  # fmt: skip
-            ux, uy, mob, dt = self._implicit_grid(dt_cap)
-            gx, gy = self._implicit_gradient
+            res = self.grid_step.step(self, dt_cap)
+            ux, uy, mob, dt = res.ux, res.uy, res.mob, res.dt
             bad = np.flatnonzero(~(np.isfinite(ux) & np.isfinite(uy)))
             if bad.size:
                 i = int(bad[0])
@@ -911,18 +588,17 @@ class SPHSolver:
                 )
             if not fx.inertia:
                 # the lubrication law's range (the advisory)
-                rx, ry = self.__dict__.pop("_reynolds_velocity", (ux, uy))
+                rx, ry = res.flow_velocity
                 self.reynolds["share_time"] += self._track_reynolds(rx, ry, mob) * dt
             if fx.inertia:
                 ux, uy = inertial_velocity(
-                    gx, gy, mob, self.ux, self.uy, dt, self.lava.gravity,
+                    *res.gradient, mob, self.ux, self.uy, dt, self.lava.gravity,
                     np.empty(self.n), np.empty(self.n),
                 )  # fmt: skip
             self.at_rest = fx.bingham and not np.any(mob > 0.0)
             if fx.cooling:
-                self._heat(dt, ux, uy)
-            # the separation push of this step's gradient pass (zero when switched off)
-            px, py = self._push
+                self._heat(dt, ux, uy, res.thickness)
+            px, py = res.push
             if fx.solidification:
                 ux, uy, mob, px, py = self._freeze(mob, (ux, uy, mob, px, py))
             c = self.counters
@@ -949,11 +625,11 @@ class SPHSolver:
                     non_finite_message(self.t, i, self.n, x_old[i], y_old[i], self.thickness[i])
                 )
         else:
+            res = None
             self.counters.n_steps += 1
         new_x, new_y = self.emitter.emit(self.t, self.t + dt, self.x, self.y)
-        grid_last = self.__dict__.pop("_grid_last", None)  # this step's grid solve, if any
-        if new_x.size and grid_last is not None:
-            new_x, new_y = self._follow_supply(new_x, new_y, grid_last)
+        if new_x.size and res is not None:
+            new_x, new_y = self.grid_step.follow_supply(self, new_x, new_y, res.supply)
         if new_x.size:
             self._add(new_x, new_y, np.full(new_x.size, self.emitter.particle_volume), self.t + dt)
             self.emitted_volume += new_x.size * self.emitter.particle_volume
@@ -1157,22 +833,6 @@ class SPHSolver:
             "in all): the lubrication law or the step failed there; for a runny lava add "
             "'inertia' to [physics] effects, else lower [numerics] cfl or c_diff"
         )
-
-    def _follow_supply(self, x, y, grid_last):
-        """Move particles emitted during a grid implicit step as the supply they carry moved.
-
-        Lava erupted at a time uniform in the step travelled for the rest of it: each new
-        particle moves by a uniform random fraction of the step's displacement at its vent point.
-        ``grid_last`` is what the step's solve left: the operator, the faces' volumes, the start
-        and end heights, the kernel radius (m) the new particles follow with and the
-        transport's keyword arguments (``floor``, ``min_substep``, ``subcell``).
-        """
-        from .lubrication_grid import transport
-
-        op, moved, h_start, h_end, rad, paths = grid_last
-        to_x, to_y = transport(op, x, y, np.full(x.size, rad), moved, h_start, h_end, **paths)
-        f = self.emitter.rng.random(x.size)
-        return x + f * (to_x - x), y + f * (to_y - y)
 
     def stop_reason(self) -> str | None:
         """Why the run can end early, or None.

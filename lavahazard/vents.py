@@ -173,7 +173,7 @@ class VentEmitter:
         points a vent gets are one sequence of its generator, however the queue is refilled.
         ``ahead`` draws a whole :data:`CANDIDATE_BLOCK` (the compiled loop, which draws nothing
         else from the generator); without it exactly ``need``, so that the generator's other
-        draws (the implicit step's :meth:`lavahazard.solver.SPHSolver._follow_supply`) keep
+        draws (the implicit step's :meth:`lavahazard.grid_step.GridStep.follow_supply`) keep
         their place in its sequence.
         """
         vent = self.vents[k]

@@ -194,7 +194,7 @@ VENT_PILE_UP = (
     "the grid implicit step's second step, the first with lava to solve for, runs from a single "
     "particle to the time of the figure (its trial is 10 explicit limits of one thin particle, and "
     "the grid's error estimate accepts it), and the particles born in it are put at a random "
-    "share of the displacement at their vent point (SPHSolver._follow_supply), a placement the "
+    "share of the displacement at their vent point (GridStep.follow_supply), a placement the "
     "estimate does not judge: they pile up around the vent. Limiting each step's supply to the "
     "lava already present moved the overshoot to later steps (the pit case: 6.5 m against "
     "5.0 m at step 9) instead of removing it"
@@ -205,7 +205,7 @@ VENT_PILE_UP = (
 #: ``INTEGRATOR_XFAIL``).
 GRID_PUSH_OVERSHOOT = (
     "the grid step's separation push, spaced by the grid's thickness at 0.9 "
-    "(SPHSolver._grid_push), overshoots here; at 0.75 the case passes, and so it does with the "
+    "(GridStep._push), overshoots here; at 0.75 the case passes, and so it does with the "
     "push spaced by the SPH thickness at 0.45; not traced further"
 )
 #: Why two Picard hard cases miss a particle-scale bound (their modules' ``INTEGRATOR_XFAIL``).

@@ -30,7 +30,7 @@ INTEGRATOR_XFAIL = {
         "no lubrication advisory: none of the lava above a reduced Reynolds number of 1 (the "
         "largest 0.085; the advisory needs 5 % of the lava above 1, Euler measures 55 %): the "
         "implicit step judges the law's range on the grid's velocity at the step's end "
-        "(SPHSolver._implicit_grid), and its two steps over the 10 s (the second from t = 0.09 s "
+        "(GridStep.step), and its two steps over the 10 s (the second from t = 0.09 s "
         "to the end) leave only the relaxed end state to judge"
     ),
     ("test_high_effusion_rate_from_a_small_vent[lubrication-ci-seed2]", "implicit"): (

@@ -179,7 +179,7 @@ def _vent_held(spacing, duration, integrator, step="newton"):
             reason="Newton step at 8 m: 1 495 m3 within 10 m of the vent against explicit "
             "Euler's 687 m3 (+118 %); it takes the 1 800 s in two steps, and 14 of the second "
             "step's 149 new particles end within 10 m of the vent (each moves by a uniform "
-            "fraction of its path from the vent, SPHSolver._follow_supply: spread evenly in "
+            "fraction of its path from the vent, GridStep.follow_supply: spread evenly in "
             "distance, not in area); ending the paths at a uniform pseudo-time instead, or "
             "starting them there, moved the excess between the spacings (4 m: +75-87 %)",
         ),
@@ -189,7 +189,7 @@ def test_grid_implicit_vent_holds_what_explicit_steps_hold(spacing, duration, st
     """Constant flux, 10 m3/s: the lava within 10 m of the vent within 10 % of explicit Euler's.
 
     Measured at 4 m (1 800 s): explicit Euler 630.2 m3, Newton 630.3 m3, Picard (its new
-    particles follow the supply with a one-cell kernel, see SPHSolver._implicit_grid)
+    particles follow the supply with a one-cell kernel, see lavahazard.grid_step)
     679.3 m3 (+7.8 %); explicit Euler 588 m3 at 2 m (600 s), 687 m3 at 8 m (1 800 s), where
     Picard holds 752 m3 (+9.5 %).
     """
@@ -293,7 +293,7 @@ def test_grid_implicit_is_stable_for_absurd_steps(dt, step):
     explicit = float(np.min(solver.smoothing**2 / solver.lava.diffusivity(solver.thickness)))
     assert dt / explicit > 1e2
     while solver.t < 3600.0 - 1e-9:
-        solver._dt_next = dt
+        solver.grid_step.dt_next = dt
         solver.step(3600.0 - solver.t)
         for a in (solver.x, solver.y, solver.thickness, solver.ux, solver.uy):
             assert np.all(np.isfinite(a))
@@ -321,7 +321,7 @@ def test_implicit_tracks_the_reduced_reynolds_number():
     more fluid than the release's (1 Pa s) gets it with the share of its volume above Re* = 1
     that the explicit solver finds (measured 10.3 % and 12.3 % over 600 s), and at 10^4 Pa s
     neither does (0 and 0.02 %). The implicit step's Re* is that of the grid's velocity at the
-    step's end (lavahazard.solver, _implicit_grid): the largest, 0.64, is below the explicit
+    step's end (lavahazard.grid_step): the largest, 0.64, is below the explicit
     solver's 4.95, which it finds at the 5 m cylinder's sharp edge at t = 0."""
     explicit = _short(1.0e4, "euler").attrs
     implicit = _short(1.0e4, "implicit").attrs
@@ -416,18 +416,18 @@ def test_picard_particles_hold_the_heights_the_grid_solved(monkeypatch):
     331 m in one 10 m cell over the ten days where the grid solved 31 m.
     """
     import lavahazard.lubrication_grid as lg
-    from lavahazard.solver import SPHSolver
+    from lavahazard.grid_step import GridStep
 
     sc = lh.Scenario.from_toml(ROOT / "scenarios" / "ten_day_eruption.toml").with_overrides(
         ["run.duration=259200", "run.output_times=[]"]
     )
     assert sc.numerics.implicit_step == "picard"
     ratios, volume = [], {}
-    transport, step = lg.transport, SPHSolver._implicit_grid
+    transport, step = lg.transport, GridStep.step
 
-    def stepped(self, dt_cap):
-        volume["v"] = self.volume
-        return step(self, dt_cap)
+    def stepped(self, s, dt_cap):
+        volume["v"] = s.volume
+        return step(self, s, dt_cap)
 
     def moved(op, x, y, rad, faces, h_start, h_end, **kw):
         nx, ny = transport(op, x, y, rad, faces, h_start, h_end, **kw)
@@ -440,7 +440,7 @@ def test_picard_particles_hold_the_heights_the_grid_solved(monkeypatch):
         return nx, ny
 
     monkeypatch.setattr(lg, "transport", moved)
-    monkeypatch.setattr(SPHSolver, "_implicit_grid", stepped)
+    monkeypatch.setattr(GridStep, "step", stepped)
     ds = lh.simulate(sc)
     assert ds.attrs["volume_error"] <= 1e-12
     assert len(ratios) > 500
