@@ -81,9 +81,10 @@ MIN_SEPARATION = 0.6
 #: Default of the implicit grid solve, whose particles move with the grid's solved lava, not
 #: with their own gradient: nothing but the push keeps them from crowding below the grid's cell,
 #: so it spaces them by the grid's thickness and reaches most of a spacing
-#: (:meth:`lavahazard.grid_step.GridStep._push`). At 0.45, the first 2.5 days of the crusted ten-day scene
-#: (Picard step) crowded 24 particles within 2 m at the cone's foot (SPH thickness 113 m, the
-#: grid's 10 m cells 33 m); at 0.9 the thickest particle was 20 m and the thickest cell 16 m.
+#: (:meth:`lavahazard.grid_step.GridStep._push`). At 0.45, the first 2.5 days of the crusted
+#: ten-day scene (Picard step) crowded 24 particles within 2 m at the cone's foot (SPH
+#: thickness 113 m, the grid's 10 m cells 33 m); at 0.9 the thickest particle was 20 m and the
+#: thickest cell 16 m.
 MIN_SEPARATION_GRID_IMPLICIT = 0.9
 
 
