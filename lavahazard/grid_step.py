@@ -144,6 +144,19 @@ class GridStep:
         explicit = (
             float(np.min(s.smoothing**2 / np.where(diff > 0.0, diff, np.inf))) if n else math.inf
         )
+        # the explicit limit the Newton step trusts (below), with the columns at least the
+        # reference thickness: a lone thin particle (an empty scene's first, l_max wide) has an
+        # explicit limit of most of the run, and the Newton step took the rest of it in one
+        # step (constant flux, 4 m: the front 19.3 % ahead at 600 s, 0.12 % behind with this
+        # floor; the 1000 m3/s hard case: 12-14 m at the vent against its 11.6 m bound, within
+        # it with the floor)
+        floor_h = np.maximum(s.thickness, nm.particle_thickness)
+        diff_ref = diff * (floor_h / s.thickness) ** 3
+        trusted = (
+            float(np.min(s.smoothing**2 / np.where(diff_ref > 0.0, diff_ref, np.inf)))
+            if n
+            else math.inf
+        )
         first = GRID_FIRST_STEP * explicit if math.isfinite(explicit) else dt_cap
         dt_trial = self.dt_next or first
         # no trial below the floor: a step the controller finds accurate there is taken at
@@ -196,7 +209,7 @@ class GridStep:
             # (whose smoothing length, l_max, makes the explicit limit long) from accepting a
             # long first step.
             trust = converged and not picard
-            if ratio <= 1.0 or (trust and dt <= explicit):
+            if ratio <= 1.0 or (trust and dt <= trusted):
                 break
             if dt <= s.dt_floor:
                 raise SolverError(
@@ -208,7 +221,7 @@ class GridStep:
                     + "; lower [numerics] min_dt, raise implicit_tolerance, or raise the "
                     "particle spacing"
                 )
-            floor = max(s.dt_floor, explicit if trust else 0.0)
+            floor = max(s.dt_floor, trusted if trust else 0.0)
             c["rejected_steps"] = c.get("rejected_steps", 0) + 1
             rejected = True
             # the retry from the error as if first order: near fronts and freezing lobes the
@@ -253,15 +266,16 @@ class GridStep:
         reach = float(np.max(np.hypot(dxp, dyp), initial=0.0)) / cell
         self.margin = max(GRID_MIN_MARGIN, int(math.ceil(2.0 * reach)) + 2)
         # the new particles follow the supply with the median kernel (Newton) or one cell's
-        # (Picard): a kernel over the vent averages a flow diverging from it to nothing, and
-        # the step's eruption stays on the vent. Constant flux, 10 m3/s, 4 m, 1800 s, lava within
-        # 10 m of the vent: explicit Euler 630.2 m3, Picard 679.3 m3, Newton 630.3 m3 (the case
-        # of tests/validation/test_implicit.py).
+        # (Picard): a kernel over the vent averages a flow diverging from it, and the step's
+        # eruption stays near the vent. Constant flux, 10 m3/s, 1800 s, lava within 10 m of
+        # the vent at 4 / 8 m particles: explicit Euler 630 / 687 m3, Picard 679 / 752 m3,
+        # Newton 703 / 1 454 m3; the Newton step with one cell's kernel 720 / 808 m3, and 12.6 %
+        # too much at 2 m (tests/validation/test_implicit.py, benchmarks/implicit_vent.py).
         follow = cell if picard else float(np.median(rad))
         # second-order local error ~ dt^2: next step from how close this one came to the bound
         self.dt_next = max(
             dt * min(max(0.9 / math.sqrt(max(ratio, 1e-12)), 0.2), GRID_MAX_GROWTH),
-            0.0 if picard else explicit,
+            0.0 if picard else trusted,
         )
         if dt >= dt_cap and not rejected:
             self.dt_next = max(self.dt_next, dt_trial)

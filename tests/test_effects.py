@@ -55,11 +55,25 @@ def test_the_combination_list_is_what_the_scenario_accepts():
                     base.with_overrides(over)
 
 
+#: Every integrator: explicit Euler and Heun, and the implicit grid solve with either step.
+INTEGRATORS = {
+    "euler": ["numerics.integrator=euler"],
+    "heun": ["numerics.integrator=heun"],
+    "newton": ["numerics.integrator=implicit", "numerics.implicit_step=newton"],
+    "picard": ["numerics.integrator=implicit", "numerics.implicit_step=picard"],
+}
+
+
+@pytest.mark.parametrize("integrator", list(INTEGRATORS))
 @pytest.mark.parametrize("effects", COMBOS, ids=["+".join(c[1:]) or "viscous" for c in COMBOS])
-def test_every_combination_runs_the_stratovolcano(effects):
+def test_every_combination_runs_the_stratovolcano(effects, integrator):
+    """Every accepted combination of effects with every integrator: five minutes of the default
+    scene at 10 m particles end with finite maps, the budget exact, and the maps the effects
+    call for."""
     sc = lh.Scenario.default().with_overrides([
         "run.duration=300", "run.output_times=[]", "numerics.particle_spacing=10.0",
         f"physics.effects={json.dumps(list(effects))}", "lava.yield_strength=200",
+        *INTEGRATORS[integrator],
     ])  # fmt: skip
     ds = lh.simulate(sc)
     for name, var in ds.data_vars.items():
@@ -73,6 +87,7 @@ def test_every_combination_runs_the_stratovolcano(effects):
             values = values[np.isfinite(values)]  # NaN means 'no lava here' / nodata by contract
         assert np.all(np.isfinite(values)), name
     assert ds.attrs["volume_error"] <= 1e-12
+    assert ds.attrs["n_steps"] > 0 and ds.attrs["emitted_volume_m3"] > 5000.0  # 20 m3/s, 300 s
     assert ("lava_temperature" in ds) == ("cooling" in effects)
     assert ("deposit_thickness" in ds) == ("solidification" in effects)
 
@@ -83,7 +98,7 @@ import lavahazard as lh
 from lavahazard.physics import thermal, viscosity
 from lavahazard.sph import conduction, deposition, explicit, motion
 effects, integrator = json.loads(sys.argv[1]), sys.argv[2]
-# the implicit step emits 64 particles a step: its first takes the first 64's eruption time
+# the implicit steps are long: 3000 s take a few of them, enough to reach every effect's code
 duration = 120 if integrator != "implicit" else 3000
 sc = lh.Scenario.default().with_overrides([f"run.duration={duration}", "run.output_times=[]",
      "numerics.particle_spacing=10.0", "physics.effects=" + json.dumps(effects),

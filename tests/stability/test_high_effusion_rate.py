@@ -6,7 +6,6 @@ import warnings
 
 import pytest
 from stability_invariants import (
-    VENT_PILE_UP,
     InviscidFromThickestColumn,
     physical_speed_bound,
     raster_relief,
@@ -22,24 +21,6 @@ from lavahazard.errors import LavaHazardWarning
 RATE = 1000.0  # m3 s-1
 RADIUS = 5.0  # m
 MU = 1.0e4  # Pa s, the scenario default
-
-
-#: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
-INTEGRATOR_XFAIL = {
-    ("test_high_effusion_rate_from_a_small_vent[lubrication-ci]", "implicit"): (
-        "no lubrication advisory: none of the lava above a reduced Reynolds number of 1 (the "
-        "largest 0.085; the advisory needs 5 % of the lava above 1, Euler measures 55 %): the "
-        "implicit step judges the law's range on the grid's velocity at the step's end "
-        "(GridStep.step), and its two steps over the 10 s (the second from t = 0.09 s "
-        "to the end) leave only the relaxed end state to judge"
-    ),
-    ("test_high_effusion_rate_from_a_small_vent[lubrication-ci-seed2]", "implicit"): (
-        "thickness 14.4 m at t = 10 s (step 2) against the bound 11.6 m: " + VENT_PILE_UP
-    ),
-    ("test_high_effusion_rate_from_a_small_vent[lubrication-ci-seed6]", "implicit"): (
-        "thickness 12.0 m at t = 10 s (step 2) against the bound 11.6 m: " + VENT_PILE_UP
-    ),
-}
 
 
 def _vent(particle_spacing, duration, effects, seed, integrator):
