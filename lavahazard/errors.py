@@ -58,3 +58,12 @@ class MissingDependencyError(LavaHazardError, ImportError):
 
 class LavaHazardWarning(UserWarning):
     """Something the user should know that does not stop the run."""
+
+
+def non_finite_message(t, particle, n, x, y, thickness, what="velocity") -> str:
+    """The :class:`SolverError` message of a state that went non-finite."""
+    return (
+        f"the solver went non-finite at t = {t:.6g} s: particle {particle} of {n}, at "
+        f"({x:.2f}, {y:.2f}) m with thickness {thickness:.3g} m, has a non-finite {what}; "
+        "no maps are written. Lower [numerics] cfl or c_diff, or check the lava's properties"
+    )

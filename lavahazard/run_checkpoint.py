@@ -65,11 +65,11 @@ _FORMAT = "lavahazard-run-checkpoint-1"
 CHECKPOINT_EVERY_S = 600.0
 
 #: Attributes rebuilt from the scenario on resume, per object: unchanged during a run (or, for
-#: ``_explicit_args``, a cache of them).
+#: ``explicit_steps``, a cache of them).
 REBUILT = {
     "solver": {
-        "terrain", "lava", "numerics", "effects", "emitter", "grid_step", "_fields",
-        "_explicit_args",
+        "terrain", "lava", "numerics", "effects", "emitter", "grid_step", "explicit_steps",
+        "_fields",
     },
     "emitter": {"vents"},
     "grid_step": set(),

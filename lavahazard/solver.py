@@ -10,7 +10,8 @@ emit the particles now due. The effects a scene asks for (:class:`lavahazard.eff
 add their work between (4) and (5): heat loss and exchange, temperature-dependent
 viscosity, freezing into the terrain. The explicit integrators take whole steps in one
 compiled loop (:mod:`lavahazard.sph.explicit`), which :meth:`SPHSolver.advance` calls once
-for many steps; the implicit integrator's steps are driven from here, one at a time: its step
+for many steps through :class:`lavahazard.explicit_steps.ExplicitSteps`; the implicit
+integrator's steps are driven from here, one at a time: its step
 object (:class:`lavahazard.grid_step.GridStep`) reads the state and returns what the step
 produced, and the solver applies it (heat, freezing, the moves, the new particles). Each loop
 over particles or cells is a Numba kernel of :mod:`lavahazard.sph`, :mod:`lavahazard.physics`
@@ -27,17 +28,17 @@ import numpy as np
 
 from ._jit import threads_for
 from .effects import Effects
-from .errors import SolverError
+from .errors import SolverError, non_finite_message
+from .explicit_steps import ExplicitSteps
 from .grid_step import GridStep
 from .scenario import parameters
 from .sph.density import column_thickness
 from .sph.motion import (
-    KINEMATIC_WAVE_FACTOR,
     inertial_velocity,
     reduced_reynolds,
     surface_gradient,
 )
-from .sph.neighbours import CELL_FRACTION, CellList, build_cell_list
+from .sph.neighbours import CELL_FRACTION, build_cell_list
 from .sph.terrain_sampling import outside_mask, sample_terrain, terrain_gradient
 from .terrain import TerrainArrays
 from .vents import VentEmitter
@@ -151,15 +152,6 @@ REYNOLDS_ADVISORY_SHARE = 0.05
 _BASE_FIELDS = ("x", "y", "volume", "thickness", "smoothing", "ux", "uy")
 
 
-def non_finite_message(t, particle, n, x, y, thickness, what="velocity") -> str:
-    """The :class:`~lavahazard.errors.SolverError` message of a state that went non-finite."""
-    return (
-        f"the solver went non-finite at t = {t:.6g} s: particle {particle} of {n}, at "
-        f"({x:.2f}, {y:.2f}) m with thickness {thickness:.3g} m, has a non-finite {what}; "
-        "no maps are written. Lower [numerics] cfl or c_diff, or check the lava's properties"
-    )
-
-
 class SPHSolver:
     """Lagrangian shallow-layer lava solver on a raster terrain.
 
@@ -216,10 +208,14 @@ class SPHSolver:
         self.travelled = 0.0
         self.reynolds = {"max": 0.0, "share_time": 0.0}
         self.cells = None
-        # the implicit integrator's step and its controller (lavahazard.grid_step)
-        self.grid_step = GridStep() if numerics.integrator == "implicit" else None
-        self._mu = np.array([lava.viscosity], dtype=np.float64)
-        self._tau = np.array([lava.yield_strength if fx.bingham else 0.0], dtype=np.float64)
+        # the integrator: the implicit step and its controller (lavahazard.grid_step), or the
+        # explicit loop (lavahazard.explicit_steps)
+        implicit = numerics.integrator == "implicit"
+        self.grid_step = GridStep() if implicit else None
+        self.explicit_steps = None if implicit else ExplicitSteps()
+        # the viscosity (Pa s) and yield strength (Pa) at the eruption temperature
+        self.mu0 = np.array([lava.viscosity], dtype=np.float64)
+        self.tau0 = np.array([lava.yield_strength if fx.bingham else 0.0], dtype=np.float64)
         for name in self._fields:
             setattr(self, name, np.empty(0))
         if initial is not None and len(initial[0]):
@@ -338,7 +334,7 @@ class SPHSolver:
         """Viscosity and yield strength, per particle when they follow temperature."""
         fx, lava = self.effects, self.lava
         if not fx.temperature_viscosity:
-            return self._mu, self._tau
+            return self.mu0, self.tau0
         from .physics.viscosity import (
             EXPONENTIAL,
             VFT,
@@ -352,7 +348,7 @@ class SPHSolver:
             self.temperature, law, lava.viscosity, lava.eruption_temperature, lava.viscosity_b,
             lava.vft_a, lava.vft_b, lava.vft_c, np.empty(n),
         )  # fmt: skip
-        tau = self._tau
+        tau = self.tau0
         if fx.bingham:
             tau = yield_strength_at_temperature(
                 self.temperature,
@@ -363,6 +359,15 @@ class SPHSolver:
                 np.empty(n),
             )
         return mu, tau
+
+    def crust_constants(self):
+        """The crust model's constants for :func:`lavahazard.physics.thermal.cool`.
+
+        ``[lava] crust_cover`` and ``crust_cover_decay``, or None without ``crust``.
+        """
+        if not self.effects.crust:
+            return None
+        return np.array([self.lava.crust_cover, self.lava.crust_cover_decay], dtype=np.float64)
 
     def surface_mobility(self, terrain):
         """The particles' mobility (m s-1) on their SPH free surface (the cell list current).
@@ -499,8 +504,7 @@ class SPHSolver:
             self.temperature,
         )  # fmt: skip
         if fx.crust:
-            crust = self._explicit_constants()["crust"]
-            cool(*args, self.t - self.born, np.hypot(ux, uy), crust)
+            cool(*args, self.t - self.born, np.hypot(ux, uy), self.crust_constants())
         else:
             cool(*args)
 
@@ -565,7 +569,7 @@ class SPHSolver:
     def _step(self, dt_cap):
         if self.numerics.integrator != "implicit":
             t0 = self.t
-            self._advance_explicit(t0 + dt_cap, 0.0, 0.0, 1)
+            self.explicit_steps.advance(self, t0 + dt_cap, 0.0, 0.0, 1)
             return self.t - t0
         fx = self.effects
         dt = min(dt_cap, self._emission_limit())
@@ -657,7 +661,7 @@ class SPHSolver:
             return
         t_wall = _time.perf_counter()
         with threads_for(self.n):
-            self._advance_explicit(t_end, tol, min_cap, max_steps, max_travel)
+            self.explicit_steps.advance(self, t_end, tol, min_cap, max_steps, max_travel)
         self.counters.wall_time_s += _time.perf_counter() - t_wall
 
     def advance_by_steps(
@@ -678,162 +682,6 @@ class SPHSolver:
         ):
             self.step(max(t_end - self.t, min_cap))
             taken += 1
-
-    def _explicit_constants(self):
-        """The compiled kernels' inputs that do not change during a run (built once)."""
-        if getattr(self, "_explicit_args", None) is not None:
-            return self._explicit_args
-        from .physics.viscosity import EXPONENTIAL, VFT
-        from .sph import explicit as ex
-        from .sph.terrain_sampling import GRADIENT_SCHEMES
-
-        nm, lava, fx = self.numerics, self.lava, self.effects
-        arr = np.zeros(ex.N_NUMERICS)
-        arr[ex.NM_C_ADV] = nm.c_adv
-        arr[ex.NM_C_DIFF] = nm.c_diff
-        arr[ex.NM_WAVE_FACTOR] = KINEMATIC_WAVE_FACTOR
-        arr[ex.NM_MAX_DT] = nm.max_dt if nm.max_dt is not None else math.inf
-        arr[ex.NM_DT_FLOOR] = self.dt_floor
-        arr[ex.NM_MIN_SEPARATION] = nm.min_separation
-        arr[ex.NM_REFERENCE_AREA] = nm.particle_spacing**2
-        arr[ex.NM_VISCOSITY_SMOOTHING] = nm.viscosity_smoothing
-        arr[ex.NM_ETA] = nm.smoothing_factor
-        arr[ex.NM_L_MIN] = self.l_min
-        arr[ex.NM_L_MAX] = self.l_max
-        arr[ex.NM_CELL_MARGIN] = nm.cell_margin
-        arr[ex.NM_CELL_FRACTION] = CELL_FRACTION
-        arr[ex.NM_REYNOLDS] = REYNOLDS_ADVISORY
-        arr[ex.NM_VARIABLE_SMOOTHING] = 1.0 if nm.variable_smoothing else 0.0
-        z = self.terrain.elevation[np.isfinite(self.terrain.elevation)]
-        arr[ex.NM_RELIEF] = float(z.max() - z.min()) if z.size else 0.0
-        law = VFT if lava.viscosity_law == "vft" else EXPONENTIAL
-        visc = np.array([law, lava.viscosity, lava.eruption_temperature, lava.viscosity_b,
-                         lava.vft_a, lava.vft_b, lava.vft_c], dtype=np.float64)  # fmt: skip
-        yld = np.array([lava.yield_strength, lava.eruption_temperature, lava.yield_b,
-                        lava.yield_c], dtype=np.float64)  # fmt: skip
-        cooling = np.array([lava.density, lava.cooling_heat_capacity, lava.ambient_temperature,
-                            lava.emissivity, lava.convective_coefficient,
-                            lava.ground_conductivity / lava.ground_layer,
-                            lava.solidus_temperature], dtype=np.float64)  # fmt: skip
-        self._explicit_args = dict(
-            scheme=GRADIENT_SCHEMES[nm.terrain_gradient],
-            numerics=arr,
-            viscosity_law=visc if fx.temperature_viscosity else None,
-            yield_law=yld if (fx.temperature_viscosity and fx.bingham) else None,
-            cooling=cooling,
-            crust=(
-                np.array([lava.crust_cover, lava.crust_cover_decay], dtype=np.float64)
-                if fx.crust
-                else None
-            ),
-            heat_kappa=(
-                lava.thermal_conductivity / (lava.density * lava.cooling_heat_capacity)
-                if fx.heat_diffusion
-                else None
-            ),
-            inertia=lava.gravity if fx.inertia else None,
-        )
-        return self._explicit_args
-
-    def _advance_explicit(self, t_end, tol, min_cap, max_steps, max_travel=math.inf):
-        """Euler or Heun steps in the compiled loop, until ``t_end`` (s) or ``max_steps``."""
-        from .sph import explicit as ex
-
-        a = self._explicit_constants()
-        nm, lava, fx, em, ta = self.numerics, self.lava, self.effects, self.emitter, self.terrain
-        cnt = self.counters
-        ic = np.array([cnt.n_steps, cnt.particle_steps, cnt.n_advective_limited,
-                       cnt.n_diffusive_limited, cnt.n_capped, cnt.extra.get("n_frozen", 0)],
-                      dtype=np.int64)  # fmt: skip
-        fc = np.zeros(ex.N_FLOAT_COUNTERS)
-        fc[ex.FC_DT_MIN], fc[ex.FC_DT_MAX], fc[ex.FC_DT_LAST] = cnt.dt_min, cnt.dt_max, cnt.dt_last
-        fc[ex.FC_EMITTED] = self.emitted_volume
-        fc[ex.FC_OUTFLOW] = self.outflow_volume
-        fc[ex.FC_SOLIDIFIED] = self.solidified_volume
-        fc[ex.FC_RE_MAX] = self.reynolds["max"]
-        fc[ex.FC_RE_SHARE_TIME] = self.reynolds["share_time"]
-        fc[ex.FC_TRAVEL] = self.travelled
-        info = np.zeros(8)
-        times, rates, offsets = em.curves()
-        geometry = em.geometry()
-        steps0 = cnt.n_steps
-        while True:
-            c = self.cells
-            if c is None or self.n == 0:
-                c = build_cell_list(self.x, self.y, 1.0)
-            res = ex.advance(
-                self.x, self.y, self.volume, self.thickness, self.smoothing, self.ux, self.uy,
-                self.temperature if fx.cooling else None,
-                self.born if fx.crust else None,
-                c.cell_start, c.x_min, c.y_min, c.cell_size, c.n_cx, c.n_cy, self.at_rest,
-                ta.elevation, self.grad_x, self.grad_y, ta.closed, self.deposit, self.held_deposit,
-                ta.x0, ta.y0, ta.dx, a["scheme"],
-                times, rates, offsets, geometry, em.backlog, em.requested,
-                em.candidates_x, em.candidates_y, em.candidates_next, em.candidates_filled,
-                em.particle_volume, 2.0 * em.spacing, nm.particle_thickness, self.l0,
-                lava.eruption_temperature,
-                a["numerics"], nm.well_balanced, nm.gradient_correction,
-                nm.gradient_form == "adjoint", nm.integrator == "heun",
-                fx.rheology, lava.density, lava.gravity, self._mu, self._tau,
-                a["viscosity_law"], a["yield_law"], a["cooling"], a["crust"], a["heat_kappa"],
-                a["inertia"],
-                self.t, t_end, tol, min_cap, max_steps - (int(ic[ex.IC_STEPS]) - steps0),
-                max_travel, ic, fc, info,
-            )  # fmt: skip
-            (self.x, self.y, self.volume, self.thickness, self.smoothing, self.ux, self.uy,
-             temperature, born, cells, self.t, status, self.at_rest) = res  # fmt: skip
-            if fx.cooling:
-                self.temperature = temperature
-            if fx.crust:
-                self.born = born
-            self.cells = CellList(*cells)
-            if status == ex.NEED_CANDIDATES:
-                em.top_up(int(info[0]), int(info[1]))
-                continue
-            break
-        cnt.n_steps, cnt.particle_steps = int(ic[ex.IC_STEPS]), int(ic[ex.IC_PARTICLE_STEPS])
-        cnt.n_advective_limited = int(ic[ex.IC_ADVECTIVE])
-        cnt.n_diffusive_limited = int(ic[ex.IC_DIFFUSIVE])
-        cnt.n_capped = int(ic[ex.IC_CAPPED])
-        if ic[ex.IC_FROZEN]:
-            cnt.extra["n_frozen"] = int(ic[ex.IC_FROZEN])
-        cnt.dt_min, cnt.dt_max, cnt.dt_last = fc[ex.FC_DT_MIN], fc[ex.FC_DT_MAX], fc[ex.FC_DT_LAST]
-        self.emitted_volume = float(fc[ex.FC_EMITTED])
-        self.outflow_volume = float(fc[ex.FC_OUTFLOW])
-        self.solidified_volume = float(fc[ex.FC_SOLIDIFIED])
-        self.travelled = float(fc[ex.FC_TRAVEL])
-        r = self.reynolds
-        if fc[ex.FC_RE_MAX] > r["max"]:
-            r.update(
-                max=float(fc[ex.FC_RE_MAX]), t=float(fc[ex.FC_RE_T]), x=float(fc[ex.FC_RE_X]),
-                y=float(fc[ex.FC_RE_Y]), thickness=float(fc[ex.FC_RE_H]),
-                speed=float(fc[ex.FC_RE_SPEED]),
-            )  # fmt: skip
-        r["share_time"] = float(fc[ex.FC_RE_SHARE_TIME])
-        if status == ex.NON_FINITE:
-            raise SolverError(non_finite_message(self.t, int(info[1]), int(info[0]), *info[2:5]))
-        if status == ex.RUNAWAY:
-            self._raise_runaway(*info[:5])
-        if status == ex.DT_COLLAPSE:
-            which = "diffusive" if info[1] else "advective"
-            raise SolverError(
-                f"time step collapsed to {info[0]:.3e} s (floor {self.dt_floor:.3e} s) "
-                f"at t = {self.t:.6g} s: "
-                f"the {which} limit at particle ({info[2]:.2f}, {info[3]:.2f}) m with thickness "
-                f"{info[4]:.3g} m, speed {info[5]:.3g} m/s; "
-                "raise the viscosity or the particle spacing, or set [numerics] min_dt"
-            )
-
-    def _raise_runaway(self, speed, bound, x, y, thickness):
-        from .sph.explicit import RUNAWAY_FACTOR
-
-        raise SolverError(
-            f"a particle ran away at t = {self.t:.6g} s: {speed:.3g} m/s at "
-            f"({x:.2f}, {y:.2f}) m (thickness {thickness:.3g} m), beyond "
-            f"{RUNAWAY_FACTOR:g} times the scene's inviscid bound ({bound:.3g} m/s "
-            "in all): the lubrication law or the step failed there; for a runny lava add "
-            "'inertia' to [physics] effects, else lower [numerics] cfl or c_diff"
-        )
 
     def stop_reason(self) -> str | None:
         """Why the run can end early, or None.
