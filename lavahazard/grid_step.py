@@ -150,13 +150,12 @@ class GridStep:
         # step (constant flux, 4 m: the front 19.3 % ahead at 600 s, 0.12 % behind with this
         # floor; the 1000 m3/s hard case: 12-14 m at the vent against its 11.6 m bound, within
         # it with the floor)
-        floor_h = np.maximum(s.thickness, nm.particle_thickness)
-        diff_ref = diff * (floor_h / s.thickness) ** 3
-        trusted = (
-            float(np.min(s.smoothing**2 / np.where(diff_ref > 0.0, diff_ref, np.inf)))
-            if n
-            else math.inf
-        )
+        # (the Picard step trusts no limit: its estimate has no floor)
+        trusted = explicit
+        if n and not picard:
+            floor_h = np.maximum(s.thickness, nm.particle_thickness)
+            diff_ref = diff * (floor_h / s.thickness) ** 3
+            trusted = float(np.min(s.smoothing**2 / np.where(diff_ref > 0.0, diff_ref, np.inf)))
         first = GRID_FIRST_STEP * explicit if math.isfinite(explicit) else dt_cap
         dt_trial = self.dt_next or first
         # no trial below the floor: a step the controller finds accurate there is taken at
