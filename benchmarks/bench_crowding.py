@@ -31,7 +31,7 @@ import numpy as np
 
 import lavahazard as lh
 import lavahazard.lubrication_grid as lg
-import lavahazard.solver as solver_module
+from lavahazard.implicit_steps import ImplicitSteps
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,7 +65,7 @@ def _measure(sc, subcell):
     """One run, with or without the sub-cell velocity; the row of figures."""
     heights, sph = [], []
     advance_picard, advance, transport = lg.advance_picard, lg.advance, lg.transport
-    step = solver_module.SPHSolver._step
+    step = ImplicitSteps.step
 
     def picard(op, h_start, dt, **kw):
         res = advance_picard(op, h_start, dt, **kw)
@@ -81,21 +81,21 @@ def _measure(sc, subcell):
         kw["subcell"] = kw.get("subcell", False) and subcell
         return transport(*args, **kw)
 
-    def stepped(self, dt_cap):
-        dt = step(self, dt_cap)
-        if self.n:
-            sph.append((float(self.thickness.max()), float(np.percentile(self.thickness, 99.5))))
+    def stepped(self, s, dt_cap):
+        dt = step(self, s, dt_cap)
+        if s.n:
+            sph.append((float(s.thickness.max()), float(np.percentile(s.thickness, 99.5))))
         return dt
 
     lg.advance_picard, lg.advance, lg.transport = picard, newton, moved
-    solver_module.SPHSolver._step = stepped
+    ImplicitSteps.step = stepped
     try:
         t0 = time.perf_counter()
         ds = lh.simulate(sc)
         wall = time.perf_counter() - t0
     finally:
         lg.advance_picard, lg.advance, lg.transport = advance_picard, advance, transport
-        solver_module.SPHSolver._step = step
+        ImplicitSteps.step = step
     h, s = np.array(heights), np.array(sph)
     mt = np.nan_to_num(ds.max_lava_thickness.values)
     footprint = mt > 0.1

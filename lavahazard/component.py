@@ -398,10 +398,8 @@ class LavaFlowSPH(Component):
             # the first body fixes the particle volume (its thickness is h_ref)
             self._build_solver(initial=(px, py, pv), thickness=thickness)
             return
-        # The solver has no public "add particles" yet: use its own append, then make the
-        # state consistent (cell list, heights) as a step would.
         s = self._solver
-        s._add(px, py, pv, s.t)
+        s.add_particles(px, py, pv, s.t)
         s.initial_volume += volume
         s.emitted_volume += volume
         s.at_rest = False  # new lava may move

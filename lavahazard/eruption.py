@@ -606,7 +606,7 @@ class Eruption:
             **front,
             "volume_error": solver.volume_error(),
             "vent_backlog_m3": float(solver.emitter.backlog.sum()),
-            **solver.lubrication_attrs(),
+            **solver.reynolds.attrs(solver.t, solver.effects.inertia),
         }
         extra = c.extra
         if "implicit_steps" in extra:

@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from .errors import SolverError, non_finite_message
+from .lubrication_range import REYNOLDS_ADVISORY
 from .sph.motion import KINEMATIC_WAVE_FACTOR
 from .sph.neighbours import CELL_FRACTION, CellList, build_cell_list
 
@@ -33,7 +34,6 @@ class ExplicitSteps:
         if self._constants is not None:
             return self._constants
         from .physics.viscosity import EXPONENTIAL, VFT
-        from .solver import REYNOLDS_ADVISORY  # the threshold the solver's advisory reports
         from .sph import explicit as ex
         from .sph.terrain_sampling import GRADIENT_SCHEMES
 
@@ -81,6 +81,12 @@ class ExplicitSteps:
         )
         return self._constants
 
+    def step(self, s, dt_cap: float) -> float:
+        """One Euler or Heun step of the state ``s``, at most ``dt_cap`` (s); the step taken (s)."""
+        t0 = s.t
+        self.advance(s, t0 + dt_cap, 0.0, 0.0, 1)
+        return s.t - t0
+
     def advance(self, s, t_end, tol, min_cap, max_steps, max_travel=math.inf):
         """Euler or Heun steps of the state ``s`` in the compiled loop.
 
@@ -99,8 +105,8 @@ class ExplicitSteps:
         fc[ex.FC_EMITTED] = s.emitted_volume
         fc[ex.FC_OUTFLOW] = s.outflow_volume
         fc[ex.FC_SOLIDIFIED] = s.solidified_volume
-        fc[ex.FC_RE_MAX] = s.reynolds["max"]
-        fc[ex.FC_RE_SHARE_TIME] = s.reynolds["share_time"]
+        fc[ex.FC_RE_MAX] = s.reynolds.max
+        fc[ex.FC_RE_SHARE_TIME] = s.reynolds.share_time
         fc[ex.FC_TRAVEL] = s.travelled
         info = np.zeros(8)
         times, rates, offsets = em.curves()
@@ -151,14 +157,9 @@ class ExplicitSteps:
         s.outflow_volume = float(fc[ex.FC_OUTFLOW])
         s.solidified_volume = float(fc[ex.FC_SOLIDIFIED])
         s.travelled = float(fc[ex.FC_TRAVEL])
-        r = s.reynolds
-        if fc[ex.FC_RE_MAX] > r["max"]:
-            r.update(
-                max=float(fc[ex.FC_RE_MAX]), t=float(fc[ex.FC_RE_T]), x=float(fc[ex.FC_RE_X]),
-                y=float(fc[ex.FC_RE_Y]), thickness=float(fc[ex.FC_RE_H]),
-                speed=float(fc[ex.FC_RE_SPEED]),
-            )  # fmt: skip
-        r["share_time"] = float(fc[ex.FC_RE_SHARE_TIME])
+        s.reynolds.keep(*(fc[k] for k in (ex.FC_RE_MAX, ex.FC_RE_T, ex.FC_RE_X, ex.FC_RE_Y,
+                                           ex.FC_RE_H, ex.FC_RE_SPEED)))  # fmt: skip
+        s.reynolds.share_time = float(fc[ex.FC_RE_SHARE_TIME])
         if status == ex.NON_FINITE:
             raise SolverError(non_finite_message(s.t, int(info[1]), int(info[0]), *info[2:5]))
         if status == ex.RUNAWAY:

@@ -65,14 +65,15 @@ _FORMAT = "lavahazard-run-checkpoint-1"
 CHECKPOINT_EVERY_S = 600.0
 
 #: Attributes rebuilt from the scenario on resume, per object: unchanged during a run (or, for
-#: ``explicit_steps``, a cache of them).
+#: the integrator object ``steps``, a cache of them; the implicit one's controller is
+#: ``grid_step``).
 REBUILT = {
     "solver": {
-        "terrain", "lava", "numerics", "effects", "emitter", "grid_step", "explicit_steps",
-        "_fields",
+        "terrain", "lava", "numerics", "effects", "emitter", "steps", "reynolds", "_fields",
     },
     "emitter": {"vents"},
     "grid_step": set(),
+    "reynolds": set(),
     "recorder": {"terrain"},
     "budget": set(),
 }  # fmt: skip
@@ -194,9 +195,13 @@ def _decode(owner, name, spec, arrays):
 
 
 def _objects(solver, recorder, budget=None):
-    objects = {"solver": solver, "emitter": solver.emitter, "recorder": recorder}
-    if solver.grid_step is not None:  # the implicit step's controller
-        objects["grid_step"] = solver.grid_step
+    objects = {
+        "solver": solver, "emitter": solver.emitter, "reynolds": solver.reynolds,
+        "recorder": recorder,
+    }  # fmt: skip
+    grid = getattr(solver.steps, "grid", None)
+    if grid is not None:  # the implicit step's controller
+        objects["grid_step"] = grid
     if budget is not None:
         objects["budget"] = budget
     return objects

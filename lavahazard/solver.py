@@ -11,11 +11,13 @@ add their work between (4) and (5): heat loss and exchange, temperature-dependen
 viscosity, freezing into the terrain. The explicit integrators take whole steps in one
 compiled loop (:mod:`lavahazard.sph.explicit`), which :meth:`SPHSolver.advance` calls once
 for many steps through :class:`lavahazard.explicit_steps.ExplicitSteps`; the implicit
-integrator's steps are driven from here, one at a time: its step
-object (:class:`lavahazard.grid_step.GridStep`) reads the state and returns what the step
-produced, and the solver applies it (heat, freezing, the moves, the new particles). Each loop
-over particles or cells is a Numba kernel of :mod:`lavahazard.sph`, :mod:`lavahazard.physics`
-or :mod:`lavahazard.lubrication_grid`.
+integrator takes them one at a time (:class:`lavahazard.implicit_steps.ImplicitSteps`): its
+grid step (:class:`lavahazard.grid_step.GridStep`) reads the state and returns what the step
+produced, and the step object applies it (heat, freezing, the moves, the new particles). The
+solver holds the state, one integrator object (:attr:`SPHSolver.steps`) and the lubrication
+law's range (:class:`lavahazard.lubrication_range.LubricationRange`). Each loop over
+particles or cells is a Numba kernel of :mod:`lavahazard.sph`, :mod:`lavahazard.physics` or
+:mod:`lavahazard.lubrication_grid`.
 """
 
 from __future__ import annotations
@@ -28,16 +30,12 @@ import numpy as np
 
 from ._jit import threads_for
 from .effects import Effects
-from .errors import SolverError, non_finite_message
 from .explicit_steps import ExplicitSteps
-from .grid_step import GridStep
+from .implicit_steps import ImplicitSteps
+from .lubrication_range import LubricationRange
 from .scenario import parameters
 from .sph.density import column_thickness
-from .sph.motion import (
-    inertial_velocity,
-    reduced_reynolds,
-    surface_gradient,
-)
+from .sph.motion import surface_gradient
 from .sph.neighbours import CELL_FRACTION, build_cell_list
 from .sph.terrain_sampling import outside_mask, sample_terrain, terrain_gradient
 from .terrain import TerrainArrays
@@ -140,15 +138,6 @@ class StepCounters:
     extra: dict = field(default_factory=dict)
 
 
-#: Reduced Reynolds number above which a particle is outside the lubrication law's range, and
-#: the share of the lava (by volume, averaged over the run) beyond which the run is flagged
-#: (see :meth:`SPHSolver.reynolds_advisory`). A share, not the largest value: a released
-#: body's vertical walls exceed ``Re* = 1`` for a moment, as a dam break does (the
-#: constant-volume validation reaches 18 in its first second), and so do a few particles in a
-#: vent's emission noise; a watery or fast-fed flow exceeds it over much of its volume.
-REYNOLDS_ADVISORY = 1.0
-REYNOLDS_ADVISORY_SHARE = 0.05
-
 _BASE_FIELDS = ("x", "y", "volume", "thickness", "smoothing", "ux", "uy")
 
 
@@ -206,13 +195,12 @@ class SPHSolver:
         # how far any particle may have moved since the caller last reset it (m): the sum of
         # each step's largest displacement (see advance's ``max_travel``)
         self.travelled = 0.0
-        self.reynolds = {"max": 0.0, "share_time": 0.0}
+        self.reynolds = LubricationRange()
         self.cells = None
-        # the integrator: the implicit step and its controller (lavahazard.grid_step), or the
-        # explicit loop (lavahazard.explicit_steps)
+        # the integrator: the implicit steps (lavahazard.implicit_steps) or the explicit loop
+        # (lavahazard.explicit_steps)
         implicit = numerics.integrator == "implicit"
-        self.grid_step = GridStep() if implicit else None
-        self.explicit_steps = None if implicit else ExplicitSteps()
+        self.steps = ImplicitSteps() if implicit else ExplicitSteps()
         # the viscosity (Pa s) and yield strength (Pa) at the eruption temperature
         self.mu0 = np.array([lava.viscosity], dtype=np.float64)
         self.tau0 = np.array([lava.yield_strength if fx.bingham else 0.0], dtype=np.float64)
@@ -220,7 +208,7 @@ class SPHSolver:
             setattr(self, name, np.empty(0))
         if initial is not None and len(initial[0]):
             ix, iy, iv = (np.asarray(a, dtype=np.float64) for a in initial)
-            self._add(ix, iy, iv)
+            self.add_particles(ix, iy, iv)
             self.initial_volume = float(iv.sum())
             self.emitted_volume = self.initial_volume
         ref_d = lava.diffusivity(numerics.particle_thickness)
@@ -254,8 +242,12 @@ class SPHSolver:
         )
         return abs(rest) / self.emitted_volume
 
-    def _add(self, px, py, pv, born=0.0):
-        """Append particles at rest at the eruption temperature, surfaces born at ``born`` (s)."""
+    def add_particles(self, px, py, pv, born=0.0):
+        """Append particles at rest at the eruption temperature, surfaces born at ``born`` (s).
+
+        ``px, py`` (m) and ``pv`` (m3) are their positions and volumes; call :meth:`prepare`
+        before the next step.
+        """
         k = px.shape[0]
         if k == 0:
             return
@@ -269,7 +261,8 @@ class SPHSolver:
         for name in self._fields:
             setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
 
-    def _keep(self, mask, extra=()):
+    def keep(self, mask, extra=()):
+        """Keep the particles where ``mask`` is true; return ``extra`` (arrays) masked alike."""
         for name in self._fields:
             setattr(self, name, getattr(self, name)[mask])
         return tuple(a[mask] for a in extra)
@@ -288,7 +281,7 @@ class SPHSolver:
         )
         if out.any():
             self.outflow_volume += float(self.volume[out].sum())
-            self._keep(~out)
+            self.keep(~out)
 
     # -- the pieces of a step -----------------------------------------------------------
     def _build_cells(self, extra=()):
@@ -390,161 +383,6 @@ class SPHSolver:
         )  # fmt: skip
         return mob
 
-    def _emission_limit(self):
-        """Longest step (s) that emits at most about one particle per vent."""
-        if self.numerics.integrator == "implicit" and self.n:
-            # the grid solve feeds the vents' supply in and new particles follow it
-            return math.inf
-        # The grid solve's first step, with no lava yet to solve for, emits one particle per
-        # vent as the explicit integrators do: the particles of a step with no solve stay where
-        # they are born, and 64 of them piled 7.4 m of lava on a 5 m vent (the cliff hard case,
-        # tests/stability) where its steady current is 4.7 m thick. The step is the
-        # time the curve takes to erupt them, not their volume over the rate at its start,
-        # which is unbounded on a curve that opens at zero rate (the whole stretch to the next
-        # record in one step, all its lava born on the vent).
-        volume = self.emitter.particle_volume
-        return min((v.time_to_volume(self.t, volume) for v in self.emitter.vents), default=math.inf)
-
-    def _track_reynolds(self, ux, uy, mob):
-        """Keep the largest reduced Reynolds number of the lubrication law, and where it was.
-
-        Return the share of the volume above :data:`REYNOLDS_ADVISORY` now.
-
-        ``Re* = (h / l) Re = 3 |u| M / (g l)``: the distance a column travels while basal drag
-        brings it to its lubrication speed (``|u| M / g``, the drag time ``M / g =
-        h^2 / (3 nu)``), over the smoothing length ``l``, times 3. The lubrication law assumes
-        it small; at ``Re* > 1`` the inertia the ``inertia`` effect adds would change the flow
-        (:data:`REYNOLDS_ADVISORY`).
-        """
-        re, i, share = reduced_reynolds(
-            ux, uy, mob, self.smoothing, self.volume, self.lava.gravity, REYNOLDS_ADVISORY
-        )
-        r = self.reynolds
-        if i >= 0 and re > r["max"]:
-            r.update(
-                max=re, t=self.t, x=float(self.x[i]), y=float(self.y[i]),
-                thickness=float(self.thickness[i]), speed=float(math.hypot(ux[i], uy[i])),
-            )  # fmt: skip
-        return share
-
-    def inertial_share(self) -> float:
-        """Share of the lava, by volume and averaged over the simulated time, with ``Re* > 1``.
-
-        ``Re*`` is the reduced Reynolds number of :meth:`_track_reynolds`; 0 with the
-        ``inertia`` effect (which does not need the lubrication law to hold) or the implicit
-        integrator (which does not track it).
-        """
-        return self.reynolds["share_time"] / self.t if self.t > 0.0 else 0.0
-
-    def lubrication_attrs(self) -> dict:
-        """Dataset attributes of the lubrication law's range.
-
-        ``max_reduced_reynolds``, ``inertial_volume_share`` and, when
-        :meth:`reynolds_advisory` has one, ``lubrication_advisory``.
-        """
-        attrs = {
-            "max_reduced_reynolds": self.reynolds["max"],
-            "inertial_volume_share": self.inertial_share(),
-        }
-        advisory = self.reynolds_advisory()
-        if advisory is not None:
-            attrs["lubrication_advisory"] = advisory
-        return attrs
-
-    def reynolds_advisory(self) -> str | None:
-        """Why the lubrication law was out of its range in this run, or None.
-
-        Without the ``inertia`` effect, a run in which more than
-        :data:`REYNOLDS_ADVISORY_SHARE` of the lava (:meth:`inertial_share`) had a reduced
-        Reynolds number above :data:`REYNOLDS_ADVISORY` overestimates its speed there.
-        """
-        r = self.reynolds
-        share = self.inertial_share()
-        if self.effects.inertia or share <= REYNOLDS_ADVISORY_SHARE:
-            return None
-        return (
-            f"the lubrication (Stokes) law was used outside its range: {share:.1%} of the lava "
-            f"(by volume, averaged over the {self.t:.6g} s simulated) had a reduced Reynolds "
-            f"number 3|u|M/(g l) above {REYNOLDS_ADVISORY:g}, up to {r['max']:.3g} at "
-            f"t = {r['t']:.6g} s, ({r['x']:.1f}, {r['y']:.1f}) m (thickness "
-            f"{r['thickness']:.3g} m, speed {r['speed']:.3g} m/s): the flow is inertial there "
-            "and its speed overestimated; add 'inertia' to [physics] effects"
-        )
-
-    # -- effects ---------------------------------------------------------------------------
-    def _heat(self, dt, ux, uy, thickness):
-        """Heat exchange between neighbours, then surface and basal losses, over ``dt``.
-
-        ``ux, uy`` (m s-1) is the step's velocity, which opens the crust (effect ``crust``);
-        the surface and basal losses see the columns' ``thickness`` (m).
-        """
-        fx, lava = self.effects, self.lava
-        if fx.heat_diffusion:
-            from .sph.conduction import conduct
-
-            kappa = lava.thermal_conductivity / (lava.density * lava.cooling_heat_capacity)
-            self.temperature = conduct(
-                self.x,
-                self.y,
-                self.volume,
-                self.thickness,
-                self.smoothing,
-                self.temperature,
-                self.cells,
-                dt,
-                kappa,
-            )
-        from .physics.thermal import cool
-
-        args = (
-            thickness, self.temperature, dt,
-            lava.density, lava.cooling_heat_capacity, lava.ambient_temperature,
-            lava.emissivity, lava.convective_coefficient,
-            lava.ground_conductivity / lava.ground_layer,
-            self.temperature,
-        )  # fmt: skip
-        if fx.crust:
-            cool(*args, self.t - self.born, np.hypot(ux, uy), self.crust_constants())
-        else:
-            cool(*args)
-
-    def _freeze(self, mob, extra):
-        """Freeze particles into terrain.
-
-        Particles colder than the solidus, or arrested by their yield strength, become terrain.
-        """
-        fx = self.effects
-        frozen = np.zeros(self.n, dtype=np.bool_)
-        if fx.cooling:
-            frozen |= self.temperature < self.lava.solidus_temperature
-        if fx.bingham:
-            frozen |= mob <= 0.0
-        if not frozen.any():
-            return extra
-        from .sph.deposition import freeze_into_terrain
-        from .sph.terrain_sampling import GRADIENT_SCHEMES
-
-        ta = self.terrain
-        freeze_into_terrain(
-            self.x[frozen], self.y[frozen], self.volume[frozen], self.smoothing[frozen],
-            ta.elevation, self.grad_x, self.grad_y, ta.closed, self.deposit, ta.x0, ta.y0, ta.dx,
-            GRADIENT_SCHEMES[self.numerics.terrain_gradient],
-        )  # fmt: skip
-        self.solidified_volume += float(self.volume[frozen].sum())
-        if self.held_deposit is not None:
-            from .sph.deposition import deposit_particles
-
-            held = frozen & (mob <= 0.0)
-            if fx.cooling:
-                held &= self.temperature >= self.lava.solidus_temperature
-            if held.any():
-                deposit_particles(
-                    self.x[held], self.y[held], self.volume[held], self.smoothing[held],
-                    ta.closed, ta.x0, ta.y0, ta.dx, self.held_deposit,
-                )  # fmt: skip
-        self.counters.extra["n_frozen"] = self.counters.extra.get("n_frozen", 0) + int(frozen.sum())
-        return self._keep(~frozen, extra)
-
     # -- a step ------------------------------------------------------------------------
     def prepare(self):
         """Make the state consistent at the current time (cell list, heights).
@@ -562,85 +400,8 @@ class SPHSolver:
         """
         t_wall = _time.perf_counter()
         with threads_for(self.n):
-            dt = self._step(dt_cap)
+            dt = self.steps.step(self, dt_cap)
         self.counters.wall_time_s += _time.perf_counter() - t_wall
-        return dt
-
-    def _step(self, dt_cap):
-        if self.numerics.integrator != "implicit":
-            t0 = self.t
-            self.explicit_steps.advance(self, t0 + dt_cap, 0.0, 0.0, 1)
-            return self.t - t0
-        fx = self.effects
-        dt = min(dt_cap, self._emission_limit())
-        if self.n:
-            # a non-finite particle would reach the sparse solve, which fails without saying where
-            state = np.isfinite(self.volume) & np.isfinite(self.thickness)
-            bad = np.flatnonzero(~state)
-            if bad.size:
-                i = int(bad[0])
-                raise SolverError(
-                    non_finite_message(self.t, i, self.n, self.x[i], self.y[i],
-                                       self.thickness[i], "volume or thickness")
-                )  # fmt: skip
-            res = self.grid_step.step(self, dt_cap)
-            ux, uy, mob, dt = res.ux, res.uy, res.mob, res.dt
-            bad = np.flatnonzero(~(np.isfinite(ux) & np.isfinite(uy)))
-            if bad.size:
-                i = int(bad[0])
-                raise SolverError(
-                    non_finite_message(self.t, i, self.n, self.x[i], self.y[i], self.thickness[i])
-                )
-            if not fx.inertia:
-                # the lubrication law's range (the advisory)
-                rx, ry = res.flow_velocity
-                self.reynolds["share_time"] += self._track_reynolds(rx, ry, mob) * dt
-            if fx.inertia:
-                ux, uy = inertial_velocity(
-                    *res.gradient, mob, self.ux, self.uy, dt, self.lava.gravity,
-                    np.empty(self.n), np.empty(self.n),
-                )  # fmt: skip
-            self.at_rest = fx.bingham and not np.any(mob > 0.0)
-            if fx.cooling:
-                self._heat(dt, ux, uy, res.thickness)
-            px, py = res.push
-            if fx.solidification:
-                ux, uy, mob, px, py = self._freeze(mob, (ux, uy, mob, px, py))
-            c = self.counters
-            c.n_steps += 1
-            c.particle_steps += self.n
-            c.dt_min = min(c.dt_min, dt)
-            c.dt_max = max(c.dt_max, dt)
-            c.dt_last = dt
-            x_old, y_old = self.x, self.y
-            if self.n:
-                self.ux, self.uy = ux, uy
-                self.x = self.x + dt * ux
-                self.y = self.y + dt * uy
-                self.travelled += dt * math.sqrt(float(np.max(ux * ux + uy * uy)))
-            if self.numerics.min_separation > 0.0 and self.n:
-                self.x = self.x + px
-                self.y = self.y + py
-                self.travelled += math.sqrt(float(np.max(px * px + py * py)))
-            # a non-finite position would be counted as outflow by the next removal
-            bad = np.flatnonzero(~(np.isfinite(self.x) & np.isfinite(self.y)))
-            if bad.size:
-                i = int(bad[0])
-                raise SolverError(
-                    non_finite_message(self.t, i, self.n, x_old[i], y_old[i], self.thickness[i])
-                )
-        else:
-            res = None
-            self.counters.n_steps += 1
-        new_x, new_y = self.emitter.emit(self.t, self.t + dt, self.x, self.y)
-        if new_x.size and res is not None:
-            new_x, new_y = self.grid_step.follow_supply(self, new_x, new_y, res.supply)
-        if new_x.size:
-            self._add(new_x, new_y, np.full(new_x.size, self.emitter.particle_volume), self.t + dt)
-            self.emitted_volume += new_x.size * self.emitter.particle_volume
-            self.at_rest = False
-        self.t += dt
-        self.prepare()
         return dt
 
     def advance(self, t_end: float, *, tol: float = 0.0, min_cap: float = 0.0,
@@ -661,7 +422,7 @@ class SPHSolver:
             return
         t_wall = _time.perf_counter()
         with threads_for(self.n):
-            self.explicit_steps.advance(self, t_end, tol, min_cap, max_steps, max_travel)
+            self.steps.advance(self, t_end, tol, min_cap, max_steps, max_travel)
         self.counters.wall_time_s += _time.perf_counter() - t_wall
 
     def advance_by_steps(

@@ -291,7 +291,7 @@ def test_grid_implicit_is_stable_for_absurd_steps(dt, step):
     explicit = float(np.min(solver.smoothing**2 / solver.lava.diffusivity(solver.thickness)))
     assert dt / explicit > 1e2
     while solver.t < 3600.0 - 1e-9:
-        solver.grid_step.dt_next = dt
+        solver.steps.grid.dt_next = dt
         solver.step(3600.0 - solver.t)
         for a in (solver.x, solver.y, solver.thickness, solver.ux, solver.uy):
             assert np.all(np.isfinite(a))
