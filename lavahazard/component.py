@@ -55,7 +55,6 @@ from .eruption import Eruption, check_particles, off_terrain, reference_thicknes
 from .fields import LANDLAB_FIELDS
 from .scenario import SCHEMA, VentSection, check_keywords, check_vent, inputs_for, type_words
 from .solver import LavaProperties, Numerics, SPHSolver
-from .sph.terrain_sampling import terrain_gradient
 from .terrain import terrain_arrays
 from .vents import Vent, lattice_in_cylinder
 
@@ -350,16 +349,7 @@ class LavaFlowSPH(Component):
         points = [(v["x"], v["y"])] + ([] if v["x2"] is None else [(v["x2"], v["y2"])])
         for px, py in points:
             self._check_on_grid("add_vent", px, py)
-        t0 = self._current_time
-        curve = VentSection(**v).curve
-        if curve is None:
-            q = v["effusion_rate"]
-            times, rates = np.array([t0, np.inf]), np.array([q, q])
-        else:
-            curve = np.asarray(curve, dtype=np.float64)
-            times, rates = curve[:, 0] + t0, curve[:, 1].copy()
-        far_x, far_y = points[1] if len(points) > 1 else (None, None)
-        vent = Vent(points[0][0], points[0][1], v["radius"], times, rates, far_x, far_y)
+        vent = Vent.from_section(VentSection(**v), self._current_time)
         self._vents.append(vent)
         if self._solver is not None:
             self._solver.emitter.add_vent(vent)
@@ -391,19 +381,13 @@ class LavaFlowSPH(Component):
         self._check_on_grid("add_lava", x, y)
         spacing = self._numerics_inputs["particle_spacing"]
         px, py = lattice_in_cylinder(float(x), float(y), radius, spacing)
-        volume = math.pi * radius**2 * thickness
-        pv = np.full(px.size, volume / px.size)
+        pv = np.full(px.size, math.pi * radius**2 * thickness / px.size)
         self._eruption.bodies.append((float(x), float(y)))
         if self._solver is None:
             # the first body fixes the particle volume (its thickness is h_ref)
             self._build_solver(initial=(px, py, pv), thickness=thickness)
             return
-        s = self._solver
-        s.add_particles(px, py, pv, s.t)
-        s.initial_volume += volume
-        s.emitted_volume += volume
-        s.at_rest = False  # new lava may move
-        s.prepare()
+        self._solver.add_body(px, py, pv)
         self._eruption.record()
         self._publish()
 
@@ -461,11 +445,7 @@ class LavaFlowSPH(Component):
         self._terrain = ta
         self._eruption.recorder.terrain = ta
         if self._solver is not None:
-            s = self._solver
-            s.terrain = ta
-            s.grad_x, s.grad_y = terrain_gradient(ta.elevation, ta.dx, s.numerics.terrain_gradient)
-            s.at_rest = False  # lava held by its yield strength may move on the new slope
-            s.prepare()  # lava now on closed nodes leaves as outflow
+            self._solver.set_terrain(ta)
         self._elevation_seen = np.array(z, dtype=np.float64)
         self._closed_seen = closed
         return True

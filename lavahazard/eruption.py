@@ -42,17 +42,6 @@ __all__ = [
 ]
 
 
-def _vents(scenario):
-    vents = []
-    for v in scenario.vents:
-        curve = v.curve
-        if curve is not None:
-            vents.append(Vent.from_curve(v.x, v.y, v.radius, curve, v.x2, v.y2))
-        else:
-            vents.append(Vent.constant(v.x, v.y, v.radius, v.effusion_rate, v.x2, v.y2))
-    return vents
-
-
 def _peak_rate(vent: Vent) -> float:
     return float(np.max(vent.rates)) if vent.rates.size else 0.0
 
@@ -262,7 +251,7 @@ def build_solver(scenario, grid=None):
     nm = scenario.numerics
     spacing = nm.particle_spacing if nm.particle_spacing is not None else 0.5 * ta.dx
     lava = LavaProperties(**inputs_for("LavaProperties", scenario))
-    vents = _vents(scenario)
+    vents = [Vent.from_section(v) for v in scenario.vents]
     body = scenario.initial.thickness if scenario.initial is not None else None
     thickness = reference_thickness(lava, vents, nm.particle_thickness, body)
     _check_particles(scenario, ta, spacing, thickness, source)

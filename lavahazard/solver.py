@@ -261,6 +261,33 @@ class SPHSolver:
         for name in self._fields:
             setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
 
+    def add_body(self, px, py, pv):
+        """Place a body of lava at rest now: particles at ``px, py`` (m) of volumes ``pv`` (m3).
+
+        Counted as erupted (and initial) volume; the state is prepared for the next step.
+        """
+        self.add_particles(px, py, pv, self.t)
+        volume = float(np.sum(pv))
+        self.initial_volume += volume
+        self.emitted_volume += volume
+        self.at_rest = False  # new lava may move
+        self.prepare()
+
+    def set_terrain(self, terrain: TerrainArrays):
+        """Flow on new terrain arrays from now on (another component changed the topography).
+
+        Lava held by its yield strength may move on the new slopes; lava now on closed nodes
+        leaves as outflow.
+        """
+        self.terrain = terrain
+        self.grad_x, self.grad_y = terrain_gradient(
+            terrain.elevation, terrain.dx, self.numerics.terrain_gradient
+        )
+        if isinstance(self.steps, ExplicitSteps):
+            self.steps = ExplicitSteps()  # its cached constants include the terrain's relief
+        self.at_rest = False
+        self.prepare()
+
     def keep(self, mask, extra=()):
         """Keep the particles where ``mask`` is true; return ``extra`` (arrays) masked alike."""
         for name in self._fields:

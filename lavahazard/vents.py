@@ -80,6 +80,23 @@ class Vent:
         curve = np.asarray(curve, dtype=float)
         return cls(x, y, radius, curve[:, 0].copy(), curve[:, 1].copy(), x2, y2)
 
+    @classmethod
+    def from_section(cls, v, t0=0.0):
+        """The vent a scenario's ``[[vents]]`` table describes, opening at ``t0`` (s).
+
+        ``v`` is a :class:`lavahazard.scenario.VentSection`: its constant rate, or its curve
+        (``effusion_curve``, or the one ``effusion_decay`` makes), with times counted from
+        ``t0``.
+        """
+        curve = v.curve
+        if curve is None:
+            vent = cls.constant(v.x, v.y, v.radius, v.effusion_rate, v.x2, v.y2)
+        else:
+            vent = cls.from_curve(v.x, v.y, v.radius, curve, v.x2, v.y2)
+        if t0:
+            object.__setattr__(vent, "times", vent.times + float(t0))
+        return vent
+
     @property
     def is_fissure(self) -> bool:
         """True for a fissure (segment) vent."""
