@@ -91,3 +91,4 @@ nav:
   - API: api.md
   - Gallery: gallery.md
   - Architecture: architecture.md
+  - Adding a physical effect: adding_an_effect.md

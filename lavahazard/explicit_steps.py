@@ -71,7 +71,7 @@ class ExplicitSteps:
             viscosity_law=visc if fx.temperature_viscosity else None,
             yield_law=yld if (fx.temperature_viscosity and fx.bingham) else None,
             cooling=cooling,
-            crust=s.crust_constants(),
+            crust=lava.crust_constants if fx.crust else None,
             heat_kappa=(
                 lava.thermal_conductivity / (lava.density * lava.cooling_heat_capacity)
                 if fx.heat_diffusion

@@ -146,7 +146,7 @@ def _heat(s, dt, ux, uy, thickness):
         s.temperature,
     )  # fmt: skip
     if fx.crust:
-        cool(*args, s.t - s.born, np.hypot(ux, uy), s.crust_constants())
+        cool(*args, s.t - s.born, np.hypot(ux, uy), lava.crust_constants)
     else:
         cool(*args)
 

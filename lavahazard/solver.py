@@ -67,6 +67,15 @@ class LavaProperties:
             return self.heat_capacity
         return self.heat_capacity + self.latent_heat * self.crystals_grown / span
 
+    @property
+    def crust_constants(self) -> np.ndarray:
+        """The crust cover's ``f_c`` and ``a`` (s m-1), ``crust_cover`` and ``crust_cover_decay``.
+
+        What :func:`lavahazard.physics.thermal.cool` takes with the ``crust`` effect
+        (:mod:`lavahazard.physics.crust`).
+        """
+        return np.array([self.crust_cover, self.crust_cover_decay], dtype=np.float64)
+
     def diffusivity(self, thickness: float) -> float:
         """Newtonian lubrication diffusivity ``D = rho g h^3 / (3 mu)`` (m2 s-1)."""
         return self.density * self.gravity * thickness**3 / (3.0 * self.viscosity)
@@ -379,15 +388,6 @@ class SPHSolver:
                 np.empty(n),
             )
         return mu, tau
-
-    def crust_constants(self):
-        """The crust model's constants for :func:`lavahazard.physics.thermal.cool`.
-
-        ``[lava] crust_cover`` and ``crust_cover_decay``, or None without ``crust``.
-        """
-        if not self.effects.crust:
-            return None
-        return np.array([self.lava.crust_cover, self.lava.crust_cover_decay], dtype=np.float64)
 
     def surface_mobility(self, terrain):
         """The particles' mobility (m s-1) on their SPH free surface (the cell list current).

@@ -12,7 +12,7 @@ import pytest
 import lavahazard as lh
 from lavahazard.compare import footprint_fit
 from lavahazard.errors import LavaHazardWarning
-from lavahazard.scenario import EFFECT_REQUIRES
+from lavahazard.scenario import EFFECT_REQUIRES, KNOWN_EFFECTS
 from lavahazard.simulation import post_eruption_terrain
 
 OPTIONAL = (
@@ -43,6 +43,8 @@ COMBOS = [
 
 
 def test_the_combination_list_is_what_the_scenario_accepts():
+    # a new effect in the scenario's registry must join the matrix
+    assert set(OPTIONAL) == set(KNOWN_EFFECTS) - {"viscous"}
     base = lh.Scenario.default()
     for k in range(len(OPTIONAL) + 1):
         for c in itertools.combinations(OPTIONAL, k):
