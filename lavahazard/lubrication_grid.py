@@ -1050,11 +1050,8 @@ def advance(op, h_start, dt, tol=1e-8, max_shortfall=POSITIVITY_SHARE):
         cells = op.live_cells(h2, rhs) | support
         factor = op.factorise(h2, g * dt, None, cells)
         i2["factorisations"] += 1
-    filtered = factor.solve(raw).reshape(op.shape)
-    for _ in range(ERROR_SMOOTHING_PASSES):
-        filtered = _box_sum(filtered) / 9.0
     volume = max(float(np.sum(h_start[keep])) + dt * float(np.sum(op.q[keep])), 1e-30)
-    err = float(np.sum(np.abs(filtered))) / volume
+    err = _filtered_norm(factor.solve(raw).reshape(op.shape), volume)
     iterations = i1["iterations"] + i2["iterations"]
     factorisations = i1["factorisations"] + i2["factorisations"]
     residual = max(i1["residual"], i2["residual"])
@@ -1532,8 +1529,13 @@ def advance_picard(op, h_start, dt):
     supplied = np.where(keep, h_start + dt * op.q, 0.0)
     moved = give(supplied - hc)
     diff = np.where(keep, hc - hp, 0.0).reshape(op.shape)
-    for _ in range(ERROR_SMOOTHING_PASSES):
-        diff = _box_sum(diff) / 9.0
     volume = max(float(np.sum(h_start[keep])) + dt * float(np.sum(op.q[keep])), 1e-30)
-    err = float(np.sum(np.abs(diff))) / volume
+    err = _filtered_norm(diff, volume)
     return StageResult(hc.reshape(op.shape), moved, err, 2, 3, 0.0, False, 0.0)
+
+
+def _filtered_norm(change, volume):
+    """``sum |change|`` over ``volume`` after :data:`ERROR_SMOOTHING_PASSES` box filters."""
+    for _ in range(ERROR_SMOOTHING_PASSES):
+        change = _box_sum(change) / 9.0
+    return float(np.sum(np.abs(change))) / volume
