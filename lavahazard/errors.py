@@ -7,6 +7,7 @@ file, key or value and the accepted range.
 __all__ = [
     "LavaHazardError",
     "ScenarioError",
+    "ScenarioProblems",
     "TerrainError",
     "SolverError",
     "OutputError",
@@ -38,6 +39,27 @@ class LavaHazardError(Exception):
 
 class ScenarioError(LavaHazardError, ValueError):
     """A scenario file or value is invalid (names the file, key, value and range)."""
+
+
+class ScenarioProblems:
+    """Collects the problems of one scenario (or ensemble) file, to report them all at once.
+
+    ``add(message)`` keeps one; ``raise_if_any()`` raises one :class:`ScenarioError` listing
+    them, each line prefixed with ``source`` (the file's path).
+    """
+
+    def __init__(self, source: str):
+        self.source = source
+        self.lines: list[str] = []
+
+    def add(self, message: str) -> None:
+        """Keep one problem's message."""
+        self.lines.append(message)
+
+    def raise_if_any(self) -> None:
+        """Raise a :class:`ScenarioError` with every problem kept, if there is any."""
+        if self.lines:
+            raise ScenarioError("\n".join(f"{self.source}: {m}" for m in self.lines))
 
 
 class TerrainError(LavaHazardError, ValueError):

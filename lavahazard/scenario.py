@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ScenarioError
+from .errors import ScenarioError, ScenarioProblems
 
 __all__ = [
     "KNOWN_EFFECTS",
@@ -1653,21 +1653,6 @@ def _apply_overrides(data, overrides, source):
 _INVALID = object()
 
 
-class _Problems:
-    """Collects the problems of one scenario, to report them all at once."""
-
-    def __init__(self, source: str):
-        self.source = source
-        self.lines: list[str] = []
-
-    def add(self, message: str) -> None:
-        self.lines.append(message)
-
-    def raise_if_any(self) -> None:
-        if self.lines:
-            raise ScenarioError("\n".join(f"{self.source}: {m}" for m in self.lines))
-
-
 def _num(x) -> str:
     """Format a number for people: ``3600``, ``0.25``, ``1e+15``."""
     if isinstance(x, bool) or not isinstance(x, int | float | np.integer | np.floating):
@@ -1765,7 +1750,7 @@ _COERCE: dict[str, Callable[[Any], Any]] = {
 }
 
 
-def _check_value(meta: Key, raw, where: str, problems: _Problems):
+def _check_value(meta: Key, raw, where: str, problems: ScenarioProblems):
     """Coerce ``raw`` to the key's type and check its range; ``_INVALID`` on failure."""
     try:
         value = _COERCE[meta.type](raw)
@@ -1816,7 +1801,7 @@ def _unknown_key(section: str, key: str, where: str, allowed: Iterable[str]) -> 
     return f"{where} {key}: unknown key; the keys of {where} are: {', '.join(allowed)}"
 
 
-def _read_table(section: str, table, where: str, problems: _Problems, *, extra_ok=False):
+def _read_table(section: str, table, where: str, problems: ScenarioProblems, *, extra_ok=False):
     """Check one table against its schema; return (values with defaults, extra keys)."""
     schema = SCHEMA[section]
     values: dict[str, Any] = {}
@@ -1866,7 +1851,7 @@ def _synthetic_grid(terrain: TerrainSection):
     )
 
 
-def _check_terrain_params(kind: str, extra: dict, where: str, problems: _Problems) -> dict:
+def _check_terrain_params(kind: str, extra: dict, where: str, problems: ScenarioProblems) -> dict:
     """Check the extra [terrain] keys against the synthetic function's signature."""
     file_keys = [k for k in SCHEMA["terrain"] if k not in ("shape", "spacing")]
     if kind == "file":
@@ -1937,7 +1922,7 @@ def _inside(x: float, y: float, extent) -> bool:
 
 def _validate(data: Mapping, *, source: str, base_dir: Path, default_name: str) -> dict:
     """Check a scenario dict; return the keyword arguments of :class:`Scenario`."""
-    problems = _Problems(source)
+    problems = ScenarioProblems(source)
 
     # -- sections ---------------------------------------------------------------------
     tables: dict[str, Any] = {}
@@ -2064,7 +2049,9 @@ def _validate(data: Mapping, *, source: str, base_dir: Path, default_name: str) 
     )
 
 
-def _check_together(physics: dict, numerics: dict, problems: _Problems, phys="", num="") -> None:
+def _check_together(
+    physics: dict, numerics: dict, problems: ScenarioProblems, phys="", num=""
+) -> None:
     """The checks of ``[physics]`` and ``[numerics]`` keys against each other.
 
     ``phys`` and ``num`` start the keys' names in the messages (``"[physics] "`` in a file).
@@ -2133,7 +2120,7 @@ def check_keywords(
             hint = _suggest(name, owner)
             hint = f"; did you mean {hint!r}?" if hint else ""
             raise TypeError(f"{source}: unexpected keyword argument {name!r}{hint}")
-    problems = _Problems(source)
+    problems = ScenarioProblems(source)
     values: dict[str, dict[str, Any]] = {section: {} for section in sections}
     for key, section in owner.items():
         meta = SCHEMA[section][key]
@@ -2174,7 +2161,7 @@ def check_vent(source: str, given: Mapping[str, Any], where: str) -> dict[str, A
     ScenarioError
         Naming the key, the value and the allowed range, as for a scenario file.
     """
-    problems = _Problems(source)
+    problems = ScenarioProblems(source)
     values, _ = _read_table("vents", _plain_data(dict(given)), where, problems)
     problems.raise_if_any()
     _check_vent(values, where, problems)
@@ -2201,7 +2188,7 @@ def inputs_for(owner: str, values) -> dict[str, Any]:
     return {name: getattr(getattr(values, s), k) for name, (s, k, _) in keys_to(owner).items()}
 
 
-def _check_terrain_keys(ter: dict, base_dir: Path, problems: _Problems) -> None:
+def _check_terrain_keys(ter: dict, base_dir: Path, problems: ScenarioProblems) -> None:
     kind = ter["kind"]
     crs = ter.get("crs")
     if isinstance(crs, str):
@@ -2250,7 +2237,7 @@ def _check_terrain_keys(ter: dict, base_dir: Path, problems: _Problems) -> None:
                 )
 
 
-def _check_vent(vent: dict, where: str, problems: _Problems) -> None:
+def _check_vent(vent: dict, where: str, problems: ScenarioProblems) -> None:
     rate, curve = vent["effusion_rate"], vent["effusion_curve"]
     if rate is None and curve is None:
         problems.add(
@@ -2292,7 +2279,7 @@ def _check_vent(vent: dict, where: str, problems: _Problems) -> None:
         )
 
 
-def _check_initial(initial: dict, problems: _Problems) -> None:
+def _check_initial(initial: dict, problems: ScenarioProblems) -> None:
     shape = initial["shape"]
     if shape is _INVALID:
         return
@@ -2311,7 +2298,7 @@ def _check_initial(initial: dict, problems: _Problems) -> None:
                 problems.add(f"[initial] {lo} = {_num(a)} must be < {hi} = {_num(b)} m")
 
 
-def _check_extent(terrain, vents, initial, problems: _Problems) -> None:
+def _check_extent(terrain, vents, initial, problems: ScenarioProblems) -> None:
     shape, spacing = _synthetic_grid(terrain)
     if shape is None or spacing is None:
         return

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import ScenarioError
+from ..errors import ScenarioError, ScenarioProblems
 from ..scenario import SCHEMA, Key, Scenario
 
 __all__ = [
@@ -234,7 +234,7 @@ class EnsembleSpec:
                 "[ensemble]\nmembers = 100\nseed = 1\n"
                 'vent = { kind = "circle", x = 500.0, y = 500.0, radius = 200.0 }'
             )
-        problems = _Problems(source)
+        problems = ScenarioProblems(source)
         for key in table:
             if key not in _TABLE_KEYS:
                 problems.add(_unknown("[ensemble]", key, _TABLE_KEYS))
@@ -300,19 +300,6 @@ def load_scenario(path, overrides: Iterable[str] = ()) -> Scenario:
 # --------------------------------------------------------------------------------------------
 # Checks
 # --------------------------------------------------------------------------------------------
-
-
-class _Problems:
-    def __init__(self, source: str):
-        self.source = source
-        self.lines: list[str] = []
-
-    def add(self, message: str) -> None:
-        self.lines.append(message)
-
-    def raise_if_any(self) -> None:
-        if self.lines:
-            raise ScenarioError("\n".join(f"{self.source}: {m}" for m in self.lines))
 
 
 def _num(x) -> str:
@@ -418,7 +405,7 @@ def _range_pair(raw, where, problems, *, lo, hi, lo_open, unit):
     return None
 
 
-def _vent_spec(raw, scenario: Scenario, problems: _Problems) -> VentSpec | None:
+def _vent_spec(raw, scenario: Scenario, problems: ScenarioProblems) -> VentSpec | None:
     where = "[ensemble] vent"
     if not isinstance(raw, dict):
         problems.add(f'{where} = {raw!r}: expected a table, e.g. {{ kind = "circle", ... }}')
@@ -516,7 +503,7 @@ def _vent_spec(raw, scenario: Scenario, problems: _Problems) -> VentSpec | None:
     return VentSpec(kind, x=x, y=y, radius=r, length=length, azimuth_deg=azimuth)
 
 
-def _key_meta(key: str, where: str, scenario: Scenario, problems: _Problems):
+def _key_meta(key: str, where: str, scenario: Scenario, problems: ScenarioProblems):
     """Check a sampled key's form; return (ok, schema Key or None)."""
     parts = key.split(".")
     if parts[0] == "vents" and len(parts) in (2, 3):
