@@ -468,17 +468,7 @@ def _read_vector(path: Path, layer: str | None):
         raise FootprintError(
             f"observed footprint {path} is not a vector file GDAL/OGR reads: {exc}"
         ) from None
-    if layer is None:
-        if len(layers) != 1:
-            raise FootprintError(
-                f"observed footprint {path} has {len(layers)} layers "
-                f"({', '.join(layers) or 'none'}): name one (--layer, observed_layer)"
-            )
-        layer = layers[0]
-    elif layer not in layers:
-        raise FootprintError(
-            f"observed footprint {path} has no layer {layer!r}; it has {', '.join(layers)}"
-        )
+    layer = _one_of(path, layer, layers, "layer", "name one (--layer, observed_layer)")
     try:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", "Non closed ring", RuntimeWarning)
@@ -581,18 +571,9 @@ def _read_nc(path: Path, variable: str | None) -> tuple[xr.DataArray, str | None
             f"observed footprint {path} is not a readable NetCDF file: {exc}"
         ) from exc
     candidates = [n for n, v in ds.data_vars.items() if set(v.dims) == {"y", "x"}]
-    if variable is None:
-        if len(candidates) != 1:
-            raise FootprintError(
-                f"observed footprint {path} has {len(candidates)} variables on (y, x) "
-                f"({', '.join(map(str, candidates)) or 'none'}): name one with observed_variable"
-            )
-        variable = candidates[0]
-    elif variable not in candidates:
-        raise FootprintError(
-            f"observed footprint {path} has no variable {variable!r} on (y, x); "
-            f"it has {', '.join(map(str, candidates)) or 'none'}"
-        )
+    variable = _one_of(
+        path, variable, candidates, "variable", "name one with observed_variable", " on (y, x)"
+    )
     return ds[variable], _dataset_crs(ds, ds[variable])
 
 
@@ -627,3 +608,23 @@ def _check_crs(observed_crs: str | None, simulated_crs: str | None, label: str) 
             f"observed footprint {label} is in CRS {a.name!r} but the simulation is in "
             f"{b.name!r}; reproject the raster mask first (vector outlines are reprojected)"
         )
+
+
+def _one_of(path, given, names, what, name_it, where=""):
+    """``given`` if it is one of ``names``, else the only one of them; else a FootprintError.
+
+    ``what`` is what the names are (``"layer"``), ``name_it`` how to choose one, ``where`` what
+    qualifies them (``" on (y, x)"``); the messages name the file ``path`` and what it has.
+    """
+    have = ", ".join(map(str, names)) or "none"
+    if given is None:
+        if len(names) != 1:
+            raise FootprintError(
+                f"observed footprint {path} has {len(names)} {what}s{where} ({have}): {name_it}"
+            )
+        return names[0]
+    if given not in names:
+        raise FootprintError(
+            f"observed footprint {path} has no {what} {given!r}{where}; it has {have}"
+        )
+    return given
