@@ -828,8 +828,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
             doc="Implicit integrator, grid solve: the step. 'newton': two-stage L-stable "
             "SDIRK, each stage solved by semismooth Newton on the full nonlinearity; "
             "'picard': linearly implicit backward Euler with the face mobilities frozen, a "
-            "predictor at the step's start and a corrector at the predictor's end (two sparse "
-            "solves of a symmetric M-matrix, positive and conservative).",
+            "predictor at the step's start and a corrector at the larger of each cell's start "
+            "and predicted heights (three sparse solves of M-matrices, positive and "
+            "conservative; 5-25 times cheaper, but at the default tolerance 10-14 % short of "
+            "explicit Euler on the default scene's hour, docs/validation.md).",
         ),
         "implicit_tolerance": Key(
             "float",
