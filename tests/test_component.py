@@ -629,6 +629,26 @@ def test_coupled_with_linear_diffuser():
     assert np.abs(h - h_still).sum() / h_still.sum() > 0.2
 
 
+def test_the_runaway_bound_follows_terrain_another_component_raised():
+    """The explicit loop bounds a particle's speed by the inviscid speed of a fall over the
+    terrain's relief; a component that raised the topography between steps raises that relief."""
+    from lavahazard.sph import explicit as ex
+
+    grid = _corrugated_grid()
+    z = grid.at_node["topographic__elevation"]
+    lava = LavaFlowSPH(grid, **KW)
+    lava.add_vent(*VENT, radius=5.0, effusion_rate=Q)
+    lava.run_one_step(20.0)
+
+    def relief():
+        return lava.solver.steps.constants(lava.solver)["numerics"][ex.NM_RELIEF]
+
+    assert relief() == pytest.approx(np.ptp(z))
+    z += 200.0 * (grid.x_of_node > 150.0)  # a cliff raised by another process
+    lava.run_one_step(20.0)
+    assert relief() == pytest.approx(np.ptp(z))
+
+
 @pytest.mark.parametrize("make", ["hex", "radial"])
 def test_a_grid_that_is_not_a_raster_is_refused_by_name(make):
     from landlab import HexModelGrid, RadialModelGrid
