@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_ensemble.py            # about 8 minutes on 2 cores
     .venv/bin/python benchmarks/bench_ensemble.py --quick    # about 2 minutes, smaller runs
+    .venv/bin/python benchmarks/bench_ensemble.py --quick --set numerics.max_dt=60
 
 Measures, on ``scenarios/stratovolcano_hazard.toml`` as shipped (the real use: whole
 eruptions of days on the cone, crust and Picard step, 20 m particles; a member takes seconds):
@@ -200,8 +201,12 @@ def main():
     parser.add_argument("--quick", action="store_true", help="fewer members")
     parser.add_argument("--members", type=int, default=None, help="members of the scaling runs")
     parser.add_argument("--json", type=Path, help="also write the numbers to this file")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE",
+        help="scenario override, as `lavahazard ensemble --set` (repeatable)",
+    )  # fmt: skip
     args = parser.parse_args()
-    overrides = []
+    overrides = list(args.set)
     members = args.members or (8 if args.quick else 24)
     few, many = (4, 16) if args.quick else MEMORY_MEMBERS
     result = {
