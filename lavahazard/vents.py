@@ -13,7 +13,7 @@ vent rises smoothly instead of spiking.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -93,9 +93,7 @@ class Vent:
             vent = cls.constant(v.x, v.y, v.radius, v.effusion_rate, v.x2, v.y2)
         else:
             vent = cls.from_curve(v.x, v.y, v.radius, curve, v.x2, v.y2)
-        if t0:
-            object.__setattr__(vent, "times", vent.times + float(t0))
-        return vent
+        return replace(vent, times=vent.times + float(t0)) if t0 else vent
 
     @property
     def is_fissure(self) -> bool:
