@@ -72,7 +72,7 @@ class GridStepResult:
         The separation push at the end positions (m).
     supply : tuple
         What the solve leaves for the particles the vents emit during the step
-        (:meth:`GridStep.follow_supply`).
+        (:meth:`GridStep.new_particles`).
     """
 
     ux: np.ndarray
@@ -229,17 +229,18 @@ class GridStep:
             dt = max(dt * min(max(0.9 / ratio, 0.1), 0.9), min(floor, dt))
         h_start, h_end = h0.ravel(), res.h_end.ravel()
         # the Picard step's frozen velocities can drain a cell almost completely, where the
-        # map's speed diverges: its transport bounds the height and the sub-steps. The Newton
-        # step's does neither: bounding them put its 4 m constant-flux front within 0.1 % of
-        # Huppert's (+19 % at 600 s without), but spiked the recorded maximum thickness by 13 %
-        # (tests/test_recording.py) and piled its new particles on the nodata-hole case's vent.
-        # The Picard step's points also take the sub-cell part of the velocity, which parts the
-        # crowds a cell-wide gather leaves together (lubrication_grid.transport); the Newton
-        # step's floor of 0 makes that part diverge in the cells filling from dry.
+        # map's speed diverges: its transport bounds the height there. Both bound the sub-steps
+        # (lubrication_grid.MIN_SUBSTEP): a random scene whose 10^6 s steps pass the lava
+        # through the window took 4 s a Newton step without, nearly all in the paths of points
+        # in draining cells. The Newton step's height is not bounded: that spiked the recorded
+        # maximum thickness by 13 % (tests/test_recording.py). The Picard step's points also
+        # take the sub-cell part of the velocity, which parts the crowds a cell-wide gather
+        # leaves together (lubrication_grid.transport); the Newton step's floor of 0 makes that
+        # part diverge in the cells filling from dry.
         if picard:
             paths = dict(floor=GRID_DRAINED_FLOOR, min_substep=None, subcell=True)
         else:
-            paths = dict(floor=0.0, min_substep=0.0, subcell=False)
+            paths = dict(floor=0.0, min_substep=None, subcell=False)
         new_x, new_y = transport(op, s.x, s.y, rad, res.moved, h_start, h_end, **paths)
         # the lubrication law's range is judged on the grid's velocity at the step's end, where
         # the solve leaves the lava: the particles' SPH velocity after a long step reflects their
@@ -264,13 +265,9 @@ class GridStep:
         # the window for the next step: wide enough for this step's moves, twice over
         reach = float(np.max(np.hypot(dxp, dyp), initial=0.0)) / cell
         self.margin = max(GRID_MIN_MARGIN, int(math.ceil(2.0 * reach)) + 2)
-        # the new particles follow the supply with the median kernel (Newton) or one cell's
-        # (Picard): a kernel over the vent averages a flow diverging from it, and the step's
-        # eruption stays near the vent. Constant flux, 10 m3/s, 1800 s, lava within 10 m of
-        # the vent at 4 / 8 m particles: explicit Euler 630 / 687 m3, Picard 679 / 752 m3,
-        # Newton 703 / 1 454 m3; the Newton step with one cell's kernel 720 / 808 m3, and 12.6 %
-        # too much at 2 m (tests/validation/test_implicit.py, benchmarks/implicit_vent.py).
-        follow = cell if picard else float(np.median(rad))
+        # the Picard step's new particles follow the supply from their vent points with one
+        # cell's kernel (new_particles)
+        follow = (cell, paths) if picard else None
         # second-order local error ~ dt^2: next step from how close this one came to the bound
         self.dt_next = max(
             dt * min(max(0.9 / math.sqrt(max(ratio, 1e-12)), 0.2), GRID_MAX_GROWTH),
@@ -289,7 +286,7 @@ class GridStep:
         return GridStepResult(
             ux, uy, mob, dt, gradient=(-ux / safe, -uy / safe), thickness=he,
             flow_velocity=(ux_end, uy_end), push=push,
-            supply=(op, res.moved, h_start, h_end, follow, paths),
+            supply=(op, res.moved, h_start, h_end, dt, rad, follow),
         )  # fmt: skip
 
     def _mobility(self, s, terrain):
@@ -394,22 +391,40 @@ class GridStep:
             deposit(px, py, w, win.x0, win.y0, win.dx, win.n_rows, win.n_cols, out)
         return out
 
-    def follow_supply(self, s, x, y, supply):
-        """Move particles emitted during a grid implicit step as the supply they carry moved.
+    def new_particles(self, s, t0, t1, supply):
+        """Positions (m) of the particles the vents emit between ``t0`` and ``t1`` (s), a step.
 
-        Lava erupted at a time uniform in the step travelled for the rest of it: each new
-        particle moves by a uniform random fraction of the step's displacement at its vent point.
-        ``supply`` is what the step's solve left (:attr:`GridStepResult.supply`): the
-        operator, the faces' volumes, the start and end heights, the kernel radius (m) the new
-        particles follow with and the transport's keyword arguments (``floor``,
-        ``min_substep``, ``subcell``).
+        ``supply`` is what the step's solve left (:attr:`GridStepResult.supply`); the state
+        ``s`` holds the old particles at their new positions. The Newton step puts them where
+        the solve carried their lava (:mod:`lavahazard.erupted_lava`): the erupted lava
+        followed through the step on the grid, the particles on the cells it reaches where the
+        old ones leave room. The Picard step moves each from its vent point by a uniform random
+        share of the step's displacement there (the lava erupted at a time uniform in the step
+        travels for the rest of it), gathered over one cell. That placement piles lava on a
+        vent on flat ground (``docs/validation.md``, "The lava at the vent"), but the Picard
+        step's runouts on slopes rest on it: placed where its solve carried the lava, the
+        default scene's hour ran 550 m instead of 570 m (explicit Euler 650 m; Jaccard 0.75
+        instead of 0.79; with steps of 30 s, 0.83 instead of 0.87), and lava with cooling ran
+        540 m against Euler's 650 m (``tests/validation/test_implicit.py``).
         """
-        from .lubrication_grid import transport
+        op, moved, h_start, h_end, dt, rad, follow = supply
+        if follow is not None:
+            from .lubrication_grid import transport
 
-        op, moved, h_start, h_end, rad, paths = supply
-        to_x, to_y = transport(op, x, y, np.full(x.size, rad), moved, h_start, h_end, **paths)
-        f = s.emitter.rng.random(x.size)
-        return x + f * (to_x - x), y + f * (to_y - y)
+            x, y = s.emitter.emit(t0, t1, s.x, s.y)
+            radius, paths = follow
+            to_x, to_y = transport(
+                op, x, y, np.full(x.size, radius), moved, h_start, h_end, **paths
+            )
+            f = s.emitter.rng.random(x.size)
+            return x + f * (to_x - x), y + f * (to_y - y)
+        from .erupted_lava import erupted_heights, place_new_particles
+
+        n = s.emitter.due(t0, t1)
+        if n == 0:
+            return np.zeros(0), np.zeros(0)
+        erupted = erupted_heights(op, moved, h_start, h_end, dt)
+        return place_new_particles(op, erupted, h_end, s.x, s.y, rad, s.volume, n, s.emitter.rng)
 
 
 def _count(cnt, dt, dt_cap, explicit):

@@ -5,7 +5,7 @@ solves the lava's heights on a background grid and returns what the step produce
 (:class:`lavahazard.grid_step.GridStepResult`); :meth:`ImplicitSteps.step` applies it to the
 solver's state, in the order of an explicit step (:mod:`lavahazard.solver`): the lubrication
 law's range, the ``inertia`` relaxation, heat, freezing, the moves and the separation push,
-then the vents' new particles, which follow the supply the solve moved. The explicit
+then the vents' new particles, placed by the lava the solve erupted. The explicit
 integrators do the same inside their compiled loop (:mod:`lavahazard.explicit_steps`).
 """
 
@@ -74,9 +74,10 @@ class ImplicitSteps:
             _check_finite(s, x_old, y_old, s.x, s.y)
         else:
             s.counters.n_steps += 1
-        new_x, new_y = s.emitter.emit(s.t, s.t + dt, s.x, s.y)
-        if new_x.size and res is not None:
-            new_x, new_y = self.grid.follow_supply(s, new_x, new_y, res.supply)
+        if res is None:  # no lava yet: the vents' particles go on the vents
+            new_x, new_y = s.emitter.emit(s.t, s.t + dt, s.x, s.y)
+        else:  # the grid solve carried their lava through the step
+            new_x, new_y = self.grid.new_particles(s, s.t, s.t + dt, res.supply)
         if new_x.size:
             s.add_particles(new_x, new_y, np.full(new_x.size, s.emitter.particle_volume), s.t + dt)
             s.emitted_volume += new_x.size * s.emitter.particle_volume

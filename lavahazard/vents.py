@@ -188,7 +188,7 @@ class VentEmitter:
         points a vent gets are one sequence of its generator, however the queue is refilled.
         ``ahead`` draws a whole :data:`CANDIDATE_BLOCK` (the compiled loop, which draws nothing
         else from the generator); without it exactly ``need``, so that the generator's other
-        draws (the implicit step's :meth:`lavahazard.grid_step.GridStep.follow_supply`) keep
+        draws (the implicit step's :meth:`lavahazard.grid_step.GridStep.new_particles`) keep
         their place in its sequence.
         """
         vent = self.vents[k]
@@ -240,6 +240,23 @@ class VentEmitter:
         rates = np.concatenate([v.rates for v in self.vents])
         offsets = np.cumsum([0] + [v.times.size for v in self.vents]).astype(np.intp)
         return times, rates, offsets
+
+    def due(self, t0, t1):
+        """The whole particles the vents owe between ``t0`` and ``t1`` (s), without placing them.
+
+        The volume is counted as :meth:`emit` counts it (``requested``, ``backlog``); the
+        implicit step's Newton solve puts the particles where it carried their lava
+        (:meth:`lavahazard.grid_step.GridStep.new_particles`).
+        """
+        total = 0
+        for k, vent in enumerate(self.vents):
+            dv = vent.volume_between(t0, t1)
+            self.requested[k] += dv
+            self.backlog[k] += dv
+            n = int(math.floor(self.backlog[k] / self.particle_volume * (1.0 + 1e-12)))
+            self.backlog[k] = max(self.backlog[k] - n * self.particle_volume, 0.0)
+            total += n
+        return total
 
     def emit(self, t0, t1, x, y):
         """Particles due between ``t0`` and ``t1`` (s), placed away from ``x, y``.

@@ -186,28 +186,17 @@ INTEGRATOR_KEYS = {
     "picard": {"integrator": "implicit", "implicit_step": "picard"},
 }
 
-#: Why the grid implicit integrator overshoots the vent-thickness bounds (the strict xfails of
-#: the vent cases, ``INTEGRATOR_XFAIL`` in their modules), measured on the coast case: the
-#: step after the first particle's (2.2 s) runs to the time of the figure, 10 to 24 s steps
-#: follow, and the thickest particle lies within 7 m of the vent.
+#: Why the Newton grid step overshoots the vent-thickness bounds (the strict xfails of the
+#: vent cases, ``INTEGRATOR_XFAIL`` in their modules), by 1-2 % on the cooling flow and the
+#: fixed random scenes, 49 % on the first failing scene of the long random run.
 VENT_PILE_UP = (
-    "the grid implicit step's second step, the first with lava to solve for, runs from a single "
-    "particle to the time of the figure (its trial is 10 explicit limits of one thin particle, and "
-    "the grid's error estimate accepts it), and the particles born in it are put at a random "
-    "share of the displacement at their vent point (GridStep.follow_supply), a placement the "
-    "estimate does not judge: they pile up around the vent. Limiting each step's supply to the "
-    "lava already present moved the overshoot to later steps (the pit case: 6.5 m against "
-    "5.0 m at step 9) instead of removing it"
+    "the Newton grid step puts its new particles where its solve carried the lava they erupted "
+    "(lavahazard.erupted_lava); the heights the particles then draw exceed the bound near the "
+    "vent at steps 12 to 22, where the step's error estimate, a share of the whole volume, "
+    "accepts a local excess; not traced further"
 )
 
 
-#: Why a grid-step case exceeds its thickness bound by 3 % (its module's
-#: ``INTEGRATOR_XFAIL``).
-GRID_PUSH_OVERSHOOT = (
-    "the grid step's separation push, spaced by the grid's thickness at 0.9 "
-    "(GridStep._push), overshoots here; at 0.75 the case passes, and so it does with the "
-    "push spaced by the SPH thickness at 0.45; not traced further"
-)
 #: Why two Picard hard cases miss a particle-scale bound (their modules' ``INTEGRATOR_XFAIL``).
 SUBCELL_BUNCHING = (
     "the Picard step's particles bunch within cells: its transport moves the points of a cell "

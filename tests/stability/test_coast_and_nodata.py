@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 from stability_invariants import (
-    GRID_PUSH_OVERSHOOT,
     SUBCELL_BUNCHING,
     physical_speed_bound,
     raster_relief,
@@ -28,10 +27,6 @@ HOLES = ((100.0, 120.0), (90.0, 100.0), (115.0, 135.0), (60.0, 140.0))  # m, nod
 INTEGRATOR_XFAIL = {
     ("test_lava_runs_into_a_nodata_sea[ci]", "picard"): (
         "thickness 1.748 m at t = 675.7 s (step 30) against the bound 1.736 m: " + SUBCELL_BUNCHING
-    ),
-    ("test_lava_runs_into_a_nodata_sea[ci]", "implicit"): (
-        "thickness 1.787 m at t = 457.5 s (step 8) against the bound 1.736 m: "
-        + GRID_PUSH_OVERSHOOT
     ),
 }
 

@@ -36,7 +36,7 @@ INTEGRATOR_XFAIL = {
         "thickness 2.95 m at t = 1331 s (step 22) against the bound 2.52 m: " + PICARD_VENT_PILE
     ),
     ("test_cooling_flow_stiffens_by_a_million_and_stops[ci]", "implicit"): (
-        "thickness 2.98 m at t = 599 s (step 2) against the bound 2.52 m: " + VENT_PILE_UP
+        "thickness 2.568 m at t = 1458 s (step 14) against the bound 2.515 m: " + VENT_PILE_UP
     ),
 }
 

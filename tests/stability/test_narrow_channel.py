@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from stability_invariants import (
     SUBCELL_BUNCHING,
-    VENT_PILE_UP,
     physical_speed_bound,
     raster_relief,
     run_case,
@@ -26,9 +25,6 @@ VENT_X = 20.0  # m
 INTEGRATOR_XFAIL = {
     ("test_lava_stays_in_a_one_cell_channel[ci]", "picard"): (
         "closest pair 0.095 m against the bound 0.25 m (0.1 spacing): " + SUBCELL_BUNCHING
-    ),
-    ("test_lava_stays_in_a_one_cell_channel[ci]", "implicit"): (
-        "thickness 8.37 m at t = 1044 s (step 3) against the bound 7.40 m: " + VENT_PILE_UP
     ),
 }
 

@@ -136,13 +136,12 @@ INTEGRATOR_XFAIL = {
         "a scene of the 80 overshoots its thickness bound: " + PICARD_VENT_PILE
     ),
     ("test_random_scenes_keep_the_invariants_long", "implicit"): (
-        "a scene of the 80 overshoots its thickness bound (shrunk: 7.6 m at t = 3553 s, step 2, "
-        "against its bound 1.84 m): " + VENT_PILE_UP
+        "the first failing scene of the 80 (unshrunk): thickness 15.81 m at t = 525 255 s "
+        "(step 22) against its bound 10.63 m: " + VENT_PILE_UP
     ),
     ("test_random_scenes_keep_the_invariants", "implicit"): (
-        "the first failing scene (of the fixed 12, reported unshrunk): thickness 9.8 m at "
-        "t = 156 288 s (step 2) against its bound 5.3 m (the shrunk scene: 7.6 m at t = 3553 s, "
-        "step 2, against 1.84 m): " + VENT_PILE_UP
+        "the first failing scene (of the fixed 12, reported unshrunk): thickness 5.376 m at "
+        "t = 8.89e6 s (step 12) against its bound 5.329 m: " + VENT_PILE_UP
     ),
 }
 

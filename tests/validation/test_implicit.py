@@ -148,20 +148,42 @@ def test_grid_implicit_cooling_lava_runs_as_far_as_explicit(step):
     assert _cooling_runout("implicit", step) == pytest.approx(_cooling_runout("euler"), rel=0.15)
 
 
+#: Why the Picard step's vent holds too much (its strict xfails below).
+PICARD_NEW_PARTICLES = (
+    "its new particles move from their vent points by a random share of the step's "
+    "displacement there (GridStep.new_particles), and a flow diverging from a vent has little "
+    "mean velocity over the vent's own cells; put where its solve carried the lava, as the "
+    "Newton step's are, they hold -6 to -3 % at 2 to 8 m, but the default scene's hour then "
+    "runs 550 m instead of 570 m (explicit Euler 650 m) and lava with cooling 540 m against "
+    "Euler's 650 m"
+)
+#: Seeds of the vents' particle placement the vent checks average over: the lava near a vent
+#: is a few particles' worth, and two seeds of one grid step differ by up to 14 % at 4 m.
+VENT_SEEDS = (1, 2, 3)
+
+
 @functools.cache
-def _vent_held(spacing, duration, integrator, step="newton"):
-    """Constant flux, 10 m3/s: the volume (m3) on the raster within 10 m of the vent."""
+def _vent(spacing, duration, integrator, step="newton", seed=1):
+    """Constant flux, 10 m3/s: the volume (m3) on the raster within 10 m of the vent and the
+    largest thickness there (m)."""
     sc = lh.Scenario.from_toml(ROOT / "scenarios" / "huppert_constant_flux.toml")
     sc = sc.with_overrides([
         f"run.duration={duration}", "run.output_times=[]",
         f"numerics.particle_spacing={spacing}", f"numerics.integrator={integrator}",
-        f"numerics.implicit_step={step}",
+        f"numerics.implicit_step={step}", f"run.seed={seed}",
     ])  # fmt: skip
     ds = lh.simulate(sc)
     assert ds.attrs["volume_error"] <= 1e-12
     x, y = np.meshgrid(ds.x.values, ds.y.values)
     near = np.hypot(x - 250.0, y - 250.0) <= 10.0
-    return float(ds.lava_thickness.values[near].sum()) * 2.5**2
+    h = ds.lava_thickness.values[near]
+    return float(h.sum()) * 2.5**2, float(h.max())
+
+
+def _vent_mean(spacing, duration, integrator, step="newton"):
+    """:func:`_vent` averaged over :data:`VENT_SEEDS`."""
+    runs = [_vent(spacing, duration, integrator, step, seed) for seed in VENT_SEEDS]
+    return tuple(float(np.mean(v)) for v in zip(*runs))
 
 
 @pytest.mark.parametrize(
@@ -169,38 +191,47 @@ def _vent_held(spacing, duration, integrator, step="newton"):
     [
         (2.0, 600.0, "newton"),
         (2.0, 600.0, "picard"),
-        (4.0, 1800.0, "picard"),
+        (4.0, 1800.0, "newton"),
         _expected_failure(
             4.0,
             1800.0,
-            "newton",
-            reason="Newton step at 4 m: 703 m3 within 10 m of the vent against explicit "
-            "Euler's 630 m3 (+11.6 %, 17 steps); 630 m3 while its steps trusted the explicit "
-            "limit of the first, lone particle (9 steps, the front 19 % ahead at 600 s)",
+            "picard",
+            reason="Picard step at 4 m: 709 m3 within 10 m of the vent against explicit "
+            "Euler's 629 m3 (+12.8 %, seeds 1-3: 679-758 m3): " + PICARD_NEW_PARTICLES,
         ),
-        (8.0, 1800.0, "picard"),
         _expected_failure(
             8.0,
             1800.0,
             "newton",
-            reason="Newton step at 8 m: 1 454 m3 within 10 m of the vent against explicit "
-            "Euler's 687 m3 (+112 %, 15 steps); its new particles follow the supply with the "
-            "median kernel (GridStep.follow_supply), which averages the flow diverging from "
-            "the vent; with the Picard step's one-cell kernel 808 m3 (+18 %), but 2 m and 4 m "
-            "then hold 12.6 % and 14 % too much",
+            reason="Newton step at 8 m: 582 m3 within 10 m of the vent against explicit "
+            "Euler's 690 m3 (-15.6 %, seeds 1-3: 563-609 m3); too little, not a pile: the "
+            "solve's own cells, 8 m wide over a 5 m vent, hold about 520-540 m3 within 10 m at "
+            "its last steps' ends (seed 1), and the particles follow them",
+        ),
+        _expected_failure(
+            8.0,
+            1800.0,
+            "picard",
+            reason="Picard step at 8 m: 868 m3 within 10 m of the vent against explicit "
+            "Euler's 690 m3 (+25.8 %, seeds 1-3: 715-1 135 m3): " + PICARD_NEW_PARTICLES,
         ),
     ],
 )
 def test_grid_implicit_vent_holds_what_explicit_steps_hold(spacing, duration, step):
-    """Constant flux, 10 m3/s: the lava within 10 m of the vent within 10 % of explicit Euler's.
+    """Constant flux, 10 m3/s: the lava within 10 m of the vent within 10 % of explicit Euler's,
+    with no pile: the largest thickness there at most 1.5 times Euler's (the mean over three
+    seeds of the vents' placement, each).
 
-    Measured at 4 m (1 800 s): explicit Euler 630.2 m3, Picard (its new particles follow the
-    supply with a one-cell kernel, see lavahazard.grid_step) 679.3 m3 (+7.8 %); at 2 m (600 s)
-    explicit Euler 588 m3, Newton 592 m3, Picard 585 m3; at 8 m (1 800 s) explicit Euler 687
-    m3, Picard 752 m3 (+9.5 %).
+    Measured (``python benchmarks/implicit_vent.py``, ``docs/validation.md``), volume and
+    largest thickness against explicit Euler's: Newton at 2 m (600 s) -0.2 %, 1.09 times, at
+    4 m (1 800 s) +5.2 %, 1.29 times; Picard at 2 m -2.6 %, 1.28 times. Newton's new
+    particles, moved from their vent points by a random share of the step's displacement as
+    Picard's are, piled up: at 4 m +25 % and 2.1 times Euler's largest thickness (seeds 1-5).
     """
-    held = _vent_held(spacing, duration, "implicit", step)
-    assert held == pytest.approx(_vent_held(spacing, duration, "euler"), rel=0.10)
+    held, highest = _vent_mean(spacing, duration, "implicit", step)
+    held_euler, highest_euler = _vent_mean(spacing, duration, "euler")
+    assert held == pytest.approx(held_euler, rel=0.10)
+    assert highest <= 1.5 * highest_euler
 
 
 @pytest.mark.parametrize(

@@ -14,7 +14,7 @@ What it rests on, measured on this scene with ``python benchmarks/integrator_agr
 
 - explicit Euler is converged in time: with a quarter of its step (``c_diff`` 0.0625, ``cfl``
   0.1) the runouts are the same and the footprints' Jaccard against the shipped step 0.96-0.98;
-- two seeds of one integrator differ by a Jaccard of 0.97-0.98 (Euler), 0.95-0.98 (Newton),
+- two seeds of one integrator differ by a Jaccard of 0.97-0.98 (Euler), 0.96-0.97 (Newton),
   0.92-0.95 (Picard);
 - what stays between the integrators when the implicit steps are cut to 10 s is the grid's own
   error, its cells one particle spacing wide: runouts 590-600 m against Euler's 650 m (530 against
