@@ -1,9 +1,11 @@
-"""Where the lava a grid implicit step erupted lies at its end, and the new particles put there.
+"""Where the lava a Newton grid step erupted lies at its end, and the new particles put there.
 
 A grid step (:mod:`lavahazard.grid_step`) feeds the vents' supply into its solve and ends with
 the heights ``h_end`` of all the lava, old and new. The particles already present move along
 the step's mass-preserving map (:func:`lavahazard.lubrication_grid.transport`); the particles
-the vents emitted during the step must then stand for the rest.
+the vents emitted during the step must then stand for the rest. The Newton step places them
+here; the Picard step moves them from their vent points (:meth:`GridStep.new_particles
+<lavahazard.grid_step.GridStep.new_particles>` says why).
 
 :func:`erupted_heights` follows the erupted lava through the step on the grid: a tracer of
 thickness ``rho`` carried by the step's face volumes along the same path ``h(s) = (1 - s)
