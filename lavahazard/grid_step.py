@@ -286,7 +286,7 @@ class GridStep:
         return GridStepResult(
             ux, uy, mob, dt, gradient=(-ux / safe, -uy / safe), thickness=he,
             flow_velocity=(ux_end, uy_end), push=push,
-            supply=(op, res.moved, h_start, h_end, dt, rad, follow),
+            supply=(op, res.moved, h_start, h_end, dt, follow),
         )  # fmt: skip
 
     def _mobility(self, s, terrain):
@@ -407,7 +407,7 @@ class GridStep:
         instead of 0.79; with steps of 30 s, 0.83 instead of 0.87), and lava with cooling ran
         540 m against Euler's 650 m (``tests/validation/test_implicit.py``).
         """
-        op, moved, h_start, h_end, dt, rad, follow = supply
+        op, moved, h_start, h_end, dt, follow = supply
         if follow is not None:
             from .lubrication_grid import transport
 
@@ -424,6 +424,8 @@ class GridStep:
         if n == 0:
             return np.zeros(0), np.zeros(0)
         erupted = erupted_heights(op, moved, h_start, h_end, dt)
+        # the particles left after freezing, spread as the step's deposit spread them
+        rad = np.maximum(s.smoothing, op.grid.dx)
         return place_new_particles(op, erupted, h_end, s.x, s.y, rad, s.volume, n, s.emitter.rng)
 
 
