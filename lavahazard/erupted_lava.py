@@ -14,7 +14,8 @@ h_start + s h_end`` that moves the particles, fed by the supply uniformly in ``s
     d rho / ds + div(Phi c) = q dt,    c = rho / h(s),
 
 with first-order upwind faces and sub-steps in ``s`` of at most half a cell's outflow. Its
-continuity is the heights' own (``dh/ds + div Phi = q dt``), so ``0 <= rho <= h``.
+continuity is the heights' own (``dh/ds + div Phi = q dt``), so ``0 <= rho <= h`` up to the
+sub-steps' first-order error.
 :func:`place_new_particles` puts the new particles on the cells by the smaller of that
 thickness and the part of ``h_end`` the old particles do not already cover at their new
 positions (so that the particles' lava, old and new, draws ``h_end``), in a systematic sample
