@@ -25,7 +25,7 @@ emitter places its particles (:func:`lavahazard.sph.emission.emit_particles`).
 
 Moving each new particle from its vent point by a random share of the step's displacement
 there puts too many of them near the vent: a flow diverging from a vent has a small mean
-velocity over the vent's own cells. Constant flux, 10 m3/s, 1 800 s, 4 m particles: 1 107 of
+velocity over the vent's own cells. Constant flux, 10 m3/s, 1 800 s, 4 m particles, seed 5: 1 107 of
 the last step's 2 813 m3 stayed within 10 m of the vent where the solve held 653 m3
 (``benchmarks/implicit_vent.py``, ``docs/validation.md``).
 """
