@@ -248,12 +248,15 @@ class VentEmitter:
         implicit step's Newton solve puts the particles where it carried their lava
         (:meth:`lavahazard.grid_step.GridStep.new_particles`).
         """
-        return sum(
-            _emission.owe_particles(
-                self.backlog, self.requested, k, vent.volume_between(t0, t1), self.particle_volume
-            )
-            for k, vent in enumerate(self.vents)
-        )
+        total = 0
+        for k, vent in enumerate(self.vents):
+            dv = vent.volume_between(t0, t1)
+            self.requested[k] += dv
+            self.backlog[k] += dv
+            n = int(math.floor(self.backlog[k] / self.particle_volume * (1.0 + 1e-12)))
+            self.backlog[k] = max(self.backlog[k] - n * self.particle_volume, 0.0)
+            total += n
+        return total
 
     def emit(self, t0, t1, x, y):
         """Particles due between ``t0`` and ``t1`` (s), placed away from ``x, y``.

@@ -132,21 +132,6 @@ def best_candidate(cand_x, cand_y, px, py, n_points):
 
 
 @nb.njit(**JIT)
-def owe_particles(backlog, requested, k, dv, particle_volume):
-    """The whole particles of ``particle_volume`` (m3) vent ``k`` owes after erupting ``dv``.
-
-    ``dv`` is added to the vent's ``backlog`` and ``requested``; the particles returned are
-    taken out of the backlog (:func:`emit_particles` and ``VentEmitter.due`` count alike).
-    """
-    requested[k] += dv
-    backlog[k] += dv
-    n = int(math.floor(backlog[k] / particle_volume * (1.0 + 1e-12)))
-    if n > 0:
-        backlog[k] = max(backlog[k] - n * particle_volume, 0.0)
-    return n
-
-
-@nb.njit(**JIT)
 def emit_particles(
     t0, t1, x, y, vent_times, vent_rates, vent_offsets, vent_geometry, backlog, requested,
     cand_x, cand_y, cand_next, particle_volume, pad,
@@ -165,9 +150,12 @@ def emit_particles(
     for k in range(vent_offsets.shape[0] - 1):
         a, b = vent_offsets[k], vent_offsets[k + 1]
         dv = volume_between(vent_times[a:b], vent_rates[a:b], t0, t1)
-        n = owe_particles(backlog, requested, k, dv, particle_volume)
+        requested[k] += dv
+        backlog[k] += dv
+        n = int(math.floor(backlog[k] / particle_volume * (1.0 + 1e-12)))
         if n == 0:
             continue
+        backlog[k] = max(backlog[k] - n * particle_volume, 0.0)
         x_lo, x_hi = vent_geometry[k, 0], vent_geometry[k, 1]
         y_lo, y_hi = vent_geometry[k, 2], vent_geometry[k, 3]
         near = (x > x_lo - pad) & (x < x_hi + pad) & (y > y_lo - pad) & (y < y_hi + pad)
