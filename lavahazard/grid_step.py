@@ -45,6 +45,11 @@ GRID_DRAINED_FLOOR = 0.1
 # Share of a particle's SPH thickness below which the grid's thickness under it at a step's
 # end counts as none: the particle's heat and push then see its SPH thickness.
 GRID_THIN_FRACTION = 1e-6
+# The most a Picard step's particle moves against the grid's map, as a multiple of it: its own
+# mobility coefficient over its cells' (GridStep._own_mobility). Twelve hours of the ten-day
+# scene, two seeds, footprint Jaccard against explicit Euler: 0.861 / 0.846 with this bound,
+# 0.857 / 0.837 unbounded, 0.815 / 0.838 at 1 (no particle faster than its cells).
+GRID_OWN_MOBILITY_MAX = 2.0
 
 
 @dataclass
@@ -241,7 +246,16 @@ class GridStep:
             paths = dict(floor=GRID_DRAINED_FLOOR, min_substep=None, subcell=True)
         else:
             paths = dict(floor=0.0, min_substep=None, subcell=False)
-        new_x, new_y = transport(op, s.x, s.y, rad, res.moved, h_start, h_end, **paths)
+        # a Picard step's particles whose mobilities differ (with temperature or stress) follow
+        # the map gathered over one cell, each at its own mobility (_own_mobility): the lava at
+        # a channel's margins stalls as it cools
+        own = picard and (s.effects.temperature_viscosity or s.effects.bingham)
+        gather = np.full(s.n, cell) if own else rad
+        new_x, new_y = transport(op, s.x, s.y, gather, res.moved, h_start, h_end, **paths)
+        if own:
+            share = self._own_mobility(s, rad, coef_p, coef, win)
+            new_x = s.x + share * (new_x - s.x)
+            new_y = s.y + share * (new_y - s.y)
         # the lubrication law's range is judged on the grid's velocity at the step's end, where
         # the solve leaves the lava: the particles' SPH velocity after a long step reflects their
         # disorder, and the grid's at the step's start sees the lava just erupted as a spike on
@@ -307,6 +321,31 @@ class GridStep:
             s.thickness, terrain[1], terrain[2], s.effects.rheology, lava.density,
             lava.gravity, mu, tau, np.empty(s.n),
         )  # fmt: skip
+
+    @staticmethod
+    def _own_mobility(s, rad, coef_p, coef, win):
+        """Each particle's share of the grid's move in a Picard step: its mobility over its cells'.
+
+        The solve sees one mobility per cell, the volume-weighted mean of its particles'
+        coefficients ``c = M / h^2`` (``coef``, m-1 s-1, per cell of the window ``win``), and
+        the map it defines moves every particle of a cell alike. In a channel a few cells wide
+        the margins have no cells of their own: the map alone carries their particles, cooler
+        and stiffer than the channel's middle, at its speed, and they never stall into the
+        margins explicit Euler builds. With ``c_i / c_bar`` (``c_bar`` the kernel mean of
+        ``coef`` over the particle's deposit, radius ``rad``, m) a particle stiffer than its
+        cells lags their move and one more fluid leads it, at most
+        :data:`GRID_OWN_MOBILITY_MAX` times; the share's volume-weighted mean over a cell is
+        about one, and a lava of one mobility moves as the map (the step takes no share then:
+        ``GridStep.step``). On the ten-day scene at 3.5 h, the particles 10-20 m from the
+        channel's axis (350-700 m from the vent) move at a median 0.24 m/s at 1 112 C with the
+        map alone gathered over their smoothing lengths, against explicit Euler's 0.008 m/s at
+        1 061 C; with this share and the map gathered over one cell, 0.019 m/s at 1 067 C.
+        """
+        from .lubrication_grid import kernel_means
+
+        c_bar = kernel_means(s.x, s.y, rad, coef, win.x0, win.y0, win.dx)
+        share = np.divide(coef_p, c_bar, out=np.zeros(s.n), where=c_bar > 0.0)
+        return np.minimum(share, GRID_OWN_MOBILITY_MAX)
 
     def _push(self, s, x, y, thickness):
         """The separation push (m) of the grid step, at its end positions ``(x, y)`` (m).

@@ -829,6 +829,28 @@ def _face_means(fx, fy):
     return 0.5 * (fx[:, :-1] + fx[:, 1:]), 0.5 * (fy[:-1, :] + fy[1:, :])
 
 
+@nb.njit(**JIT)
+def kernel_means(x, y, radius, values, x0, y0, dx):
+    """The mean of a per-cell field ``values`` at points, weighted as by :func:`deposit_kernel`.
+
+    ``sum w v / sum w`` over the cells within ``radius`` (m) of each point (0 where none is).
+    """
+    n_rows, n_cols = values.shape
+    out = np.zeros(x.shape[0])
+    for p in range(x.shape[0]):
+        i0, i1, j0, j1 = _kernel_span(x[p], y[p], radius[p], x0, y0, dx, n_rows, n_cols)
+        sv = 0.0
+        sw = 0.0
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                w = _kernel_weight(x[p], y[p], radius[p], x0, y0, dx, i, j)
+                sv += w * values[j, i]
+                sw += w
+        if sw > 0.0:
+            out[p] = sv / sw
+    return out
+
+
 #: Mean thickness (m) under a point's kernel below which :func:`flow_at` reports no velocity.
 DRY_FILM = 1.0e-6
 

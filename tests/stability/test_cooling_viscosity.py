@@ -33,7 +33,7 @@ MU = 1.0e4  # Pa s at the eruption temperature
 #: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
 INTEGRATOR_XFAIL = {
     ("test_cooling_flow_stiffens_by_a_million_and_stops[ci]", "picard"): (
-        "thickness 2.95 m at t = 1331 s (step 22) against the bound 2.52 m: " + PICARD_VENT_PILE
+        "thickness 2.732 m at t = 1139 s (step 22) against the bound 2.515 m: " + PICARD_VENT_PILE
     ),
     ("test_cooling_flow_stiffens_by_a_million_and_stops[ci]", "implicit"): (
         "thickness 2.568 m at t = 1458 s (step 14) against the bound 2.515 m: " + VENT_PILE_UP

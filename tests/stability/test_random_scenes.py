@@ -129,8 +129,8 @@ def _check(sc, h_max, speed, n_steps):
 #: Cases an integrator cannot pass (conftest.py): strict xfails with the measured figure.
 INTEGRATOR_XFAIL = {
     ("test_random_scenes_keep_the_invariants", "picard"): (
-        "the first failing scene (of the fixed 12, reported unshrunk): thickness 5.54 m at "
-        "t = 508 344 s (step 122) against its bound 5.33 m: " + PICARD_VENT_PILE
+        "the first failing scene (of the fixed 12, reported unshrunk): thickness 7.377 m at "
+        "t = 47 797 s (step 38) against its bound 7.349 m: " + PICARD_VENT_PILE
     ),
     ("test_random_scenes_keep_the_invariants_long", "picard"): (
         "a scene of the 80 overshoots its thickness bound: " + PICARD_VENT_PILE

@@ -409,15 +409,7 @@ def _cone_foot_explicit():
     return _cone_foot("euler")[0]
 
 
-@pytest.mark.parametrize(
-    "step",
-    _steps(
-        picard="Picard step: 6.79 m against 5.42 m (twice explicit Euler's 2.71 m): its particles "
-        "bunch within the cells behind the stalled front (8.1 m of SPH thickness where the cell "
-        "holds 5.3 m and its 3 x 3 block 2.2 m), which the cell-wide gather of its transport "
-        "does not part; between 5.3 and 6.8 m with small changes of the transport",
-    ),
-)
+@pytest.mark.parametrize("step", STEPS)
 def test_grid_implicit_holds_no_column_at_a_cold_front_on_a_break_of_slope(step):
     """Where a cold front stalls at the foot of a cone, the grid step's particles stay as thin
     as explicit Euler's: their largest SPH thickness at most twice explicit Euler's.
@@ -425,9 +417,9 @@ def test_grid_implicit_holds_no_column_at_a_cold_front_on_a_break_of_slope(step)
     The grid step moves the particles with a velocity smooth over a cell; before its
     separation push was spaced by the grid's thickness, particles brought together stayed
     together and piled into columns there. Measured: explicit Euler 2.71 m; the Newton step
-    3.61 m, the Picard step 6.79 m (the expected failure; with the push spaced by the SPH
-    thickness at 0.45: Picard 11.66 m, Newton 6.67 m). The front reaches the foot: the lava lies beyond 520 m from the summit
-    (measured 647-665 m).
+    3.61 m, the Picard step 4.27 m (7.12 m when every particle of a cell follows the map alike,
+    without GridStep._own_mobility). The front reaches the foot: the lava
+    lies beyond 520 m from the summit (measured 647-676 m).
     """
     largest, s = _cone_foot("implicit", step)
     assert np.hypot(s.x - 800.0, s.y - 800.0).max() > 520.0
@@ -435,14 +427,14 @@ def test_grid_implicit_holds_no_column_at_a_cold_front_on_a_break_of_slope(step)
 
 
 def test_picard_particles_hold_the_heights_the_grid_solved(monkeypatch):
-    """Three days of the ten-day scene (the Picard step): after every step's transport, the
+    """Three days of the ten-day scene (the Picard step): after every step's move, the
     particles deposited on the grid (each over its kernel, as the next step deposits them)
     reach at most three times the largest height the step solved.
 
-    Measured: at most 1.84 times (99th percentile 1.57). Following the corrector's own face
-    volumes, which circulate round piles draining within a step, the particles gathered in
-    crowds: up to 11.1 times (99th percentile 3.5) over the same three days, and deposits of
-    331 m in one 10 m cell over the ten days where the grid solved 31 m.
+    Measured: at most 1.65 times (99th percentile 1.45). Following the
+    corrector's own face volumes, which circulate round piles draining within a step, the
+    particles gathered in crowds: up to 11.1 times (99th percentile 3.5) over the same three
+    days, and deposits of 331 m in one 10 m cell over the ten days where the grid solved 31 m.
     """
     import lavahazard.lubrication_grid as lg
     from lavahazard.grid_step import GridStep
@@ -451,24 +443,21 @@ def test_picard_particles_hold_the_heights_the_grid_solved(monkeypatch):
         ["run.duration=259200", "run.output_times=[]"]
     )
     assert sc.numerics.implicit_step == "picard"
-    ratios, volume = [], {}
-    transport, step = lg.transport, GridStep.step
+    ratios = []
+    step = GridStep.step
 
     def stepped(self, s, dt_cap):
-        volume["v"] = s.volume
-        return step(self, s, dt_cap)
+        res = step(self, s, dt_cap)
+        op, h_end = res.supply[0], res.supply[3]
+        g = op.grid
+        # where the step moves the particles, before the separation push
+        x, y = s.x + res.dt * res.ux, s.y + res.dt * res.uy
+        rad = np.maximum(s.smoothing, g.dx)
+        held = lg.deposit_kernel(x, y, rad, s.volume / g.dx**2, g.x0, g.y0, g.dx, *op.shape,
+                                 np.zeros(op.shape))  # fmt: skip
+        ratios.append(float(held.max()) / float(h_end.max()))
+        return res
 
-    def moved(op, x, y, rad, faces, h_start, h_end, **kw):
-        nx, ny = transport(op, x, y, rad, faces, h_start, h_end, **kw)
-        v = volume.pop("v", None)  # the step's particles, not the new ones following after
-        if v is not None:
-            g = op.grid
-            held = lg.deposit_kernel(nx, ny, rad, v / g.dx**2, g.x0, g.y0, g.dx, *op.shape,
-                                     np.zeros(op.shape))  # fmt: skip
-            ratios.append(float(held.max()) / float(h_end.max()))
-        return nx, ny
-
-    monkeypatch.setattr(lg, "transport", moved)
     monkeypatch.setattr(GridStep, "step", stepped)
     ds = lh.simulate(sc)
     assert ds.attrs["volume_error"] <= 1e-12

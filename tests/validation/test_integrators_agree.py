@@ -70,8 +70,8 @@ def _flow(law, integrator):
 #: (``picard@30s``).
 PICARD_SHORT = {
     "newtonian": "runout 570 m (-12 %), Jaccard 0.79",
-    "bingham": "runout 560 m (-14 %), Jaccard 0.79",
-    "hot": "runout 520 m (-10 %), Jaccard 0.83",
+    "bingham": "runout 570 m (-12 %), Jaccard 0.785",
+    "hot": "runout 520 m (-10 %), Jaccard 0.82",
 }
 
 
