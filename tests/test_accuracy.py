@@ -109,8 +109,8 @@ def test_tiny_sweep_writes_the_csv_and_the_plot(tmp_path):
 def test_a_run_past_its_time_limit_fails_its_row_only():
     slow = acc.Row("slow", "x", {"particle_spacing": 4.0})
     # compiled first: with a fresh Numba cache the limit's alarms can fall in Numba's compiler,
-    # which swallows them, and the run then ended within 0.1 s of the last ("ok", in fresh-clone
-    # CI runs where this test was its worker's first to compile the explicit loop)
+    # which swallows them, and where this test is its worker's first to compile the explicit
+    # loop the run ends within 0.1 s of the last alarm as "ok"
     acc.run_row(slow, TINY_CASES[:1])
     r = acc.run_row(slow, TINY_CASES[:1], time_limit=1e-3)
     assert r["status"].startswith("constant_volume: timeout")
