@@ -46,6 +46,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from . import grid_lu
 from ._jit import JIT
 
 # Alexander's two-stage, L-stable, second-order SDIRK: both stages implicit, no explicit
@@ -1147,21 +1148,6 @@ def _fill_dry(values, wet, default, rings):
     return v
 
 
-@nb.njit(**JIT)
-def _box_sum(a):
-    """Sum over each cell's 3 x 3 neighbourhood (the window's edge padded with zeros)."""
-    n_rows, n_cols = a.shape
-    out = np.zeros_like(a)
-    for j in range(n_rows):
-        for i in range(n_cols):
-            t = 0.0
-            for jj in range(max(j - 1, 0), min(j + 2, n_rows)):
-                for ii in range(max(i - 1, 0), min(i + 2, n_cols)):
-                    t += a[jj, ii]
-            out[j, i] = t
-    return out
-
-
 #: A Picard face whose surface difference is at most this share of its height difference (a
 #: level surface over a stepped bed, to round-off) carries no lava (:func:`_picard_system`).
 LEVEL_SHARE = 1.0e-9
@@ -1422,13 +1408,13 @@ def picard_solve(op, h_start, h_lag, dt):
 def _picard_heights(op, h_start, h_lag, dt):
     """The end heights of :func:`picard_solve`, with each face's frozen ``K_f`` and ``u``."""
     cells, *csc, rhs, h, kf, speed = _picard_assembly(op, h_start, h_lag, dt)
-    return _solve_into(h, cells, csc, rhs), kf, speed
+    return _solve_into(h, cells, csc, rhs, op.shape[1]), kf, speed
 
 
-def _solve_into(h, cells, csc, rhs):
+def _solve_into(h, cells, csc, rhs, n_cols):
     """Solve an assembled Picard system and write its heights (m) into ``h`` at ``cells``."""
     if cells.size:
-        h[cells] = np.maximum(_csc_lu(*csc).solve(rhs), 0.0)  # round-off
+        h[cells] = np.maximum(_grid_lu(cells, n_cols, *csc).solve(rhs), 0.0)  # round-off
     return h
 
 
@@ -1437,6 +1423,15 @@ def _picard_assembly(op, h_start, h_lag, dt):
     return _picard_system(
         h_start, h_lag, op.b, op.c, op.q, op.sink, op.left, op.right, *op.shape, dt, op.inv_dx2
     )
+
+
+def _grid_lu(cells, n_cols, data, indices, indptr):
+    """LU of an M-matrix or SPD system (CSC, symmetric pattern) whose unknowns are ``cells``.
+
+    :func:`lavahazard.grid_lu.factor` (nested dissection on the cells' grid positions, no
+    pivoting, compiled); SuperLU (:func:`_csc_lu`) where a pivot comes out non-positive.
+    """
+    return grid_lu.factor(cells, n_cols, data, indices, indptr) or _csc_lu(data, indices, indptr)
 
 
 def _csc_lu(data, indices, indptr):
@@ -1488,8 +1483,9 @@ def _loop_free_beside(op, kf, dt):
         kf, op.sink, op.left, op.right, *op.shape, dt * op.inv_dx2
     )  # fmt: skip
     helper = _helper_thread() if cells.size else None
+    n_cols = op.shape[1]
     if helper is None:
-        lu = _csc_lu(*csc) if cells.size else None
+        lu = _grid_lu(cells, n_cols, *csc) if cells.size else None
 
         def give(change):
             return None if change is None else _loop_free_solve(op, kf, cells, lu, change, dt)
@@ -1498,7 +1494,7 @@ def _loop_free_beside(op, kf, dt):
     handed = Future()
 
     def work():
-        lu = _csc_lu(*csc)
+        lu = _grid_lu(cells, n_cols, *csc)
         change = handed.result()
         return None if change is None else _loop_free_solve(op, kf, cells, lu, change, dt)
 
@@ -1543,7 +1539,7 @@ def advance_picard(op, h_start, dt):
     # the loop-free system needs the corrector's mobilities only: both are factorised at once
     give = _loop_free_beside(op, kf, dt)
     try:
-        _solve_into(hc, cells, csc, rhs)
+        _solve_into(hc, cells, csc, rhs, op.shape[1])
     except BaseException:
         with contextlib.suppress(Exception):  # the helper's own failure must not hide this one
             give(None)
@@ -1558,6 +1554,50 @@ def advance_picard(op, h_start, dt):
 
 def _filtered_norm(change, volume):
     """``sum |change|`` over ``volume`` after :data:`ERROR_SMOOTHING_PASSES` box filters."""
-    for _ in range(ERROR_SMOOTHING_PASSES):
-        change = _box_sum(change) / 9.0
-    return float(np.sum(np.abs(change))) / volume
+    change = np.ascontiguousarray(change, dtype=np.float64)
+    return _filtered_sum(change, ERROR_SMOOTHING_PASSES) / volume
+
+
+@nb.njit(**JIT)
+def _filtered_sum(change, passes):
+    """``sum |change|`` after ``passes`` 3 x 3 box means (zeros beyond the window's edge).
+
+    Each mean is a sum along the rows and then along the columns, over the nonzero cells'
+    bounding box grown by ``passes`` cells: nothing beyond it is reached.
+    """
+    n_rows, n_cols = change.shape
+    j0, j1, i0, i1 = n_rows, -1, n_cols, -1
+    for j in range(n_rows):
+        for i in range(n_cols):
+            if change[j, i] != 0.0:
+                j0, j1 = min(j0, j), max(j1, j)
+                i0, i1 = min(i0, i), max(i1, i)
+    if j1 < 0:
+        return 0.0
+    j0, j1 = max(j0 - passes, 0), min(j1 + passes + 1, n_rows)
+    i0, i1 = max(i0 - passes, 0), min(i1 + passes + 1, n_cols)
+    a = change[j0:j1, i0:i1].copy()
+    m_rows, m_cols = a.shape
+    row_sum = np.empty_like(a)
+    for _ in range(passes):
+        for j in range(m_rows):
+            for i in range(m_cols):
+                t = a[j, i]
+                if i > 0:
+                    t += a[j, i - 1]
+                if i < m_cols - 1:
+                    t += a[j, i + 1]
+                row_sum[j, i] = t
+        for j in range(m_rows):
+            for i in range(m_cols):
+                t = row_sum[j, i]
+                if j > 0:
+                    t += row_sum[j - 1, i]
+                if j < m_rows - 1:
+                    t += row_sum[j + 1, i]
+                a[j, i] = t / 9.0
+    total = 0.0
+    for j in range(m_rows):
+        for i in range(m_cols):
+            total += abs(a[j, i])
+    return total
