@@ -33,6 +33,10 @@ __all__ = ["GridStep", "GridStepResult"]
 GRID_FIRST_STEP = 10.0
 GRID_MAX_GROWTH = 3.0
 GRID_MIN_MARGIN = 4
+# Rings of dry cells around the lava that a Picard step's window fills with the mobility of
+# the lava beside them: its predictor wets one ring, its corrector's mobilities reach no
+# farther (a dry cell's mobility times its zero height is zero); one more for safety.
+PICARD_FILL_RINGS = 2
 GRID_EDGE_FRACTION = 1e-6
 GRID_SUPPLY_POINTS = 256
 GRID_SUPPLY_SEED = 0
@@ -187,7 +191,11 @@ class GridStep:
                 h0, vc, vv = deposit_kernels(s.x, s.y, rad, weights, *args,
                                              np.zeros((3,) + shape))  # fmt: skip
                 wet = vv > 0.0
-                coef = fill_dry(vc / np.where(wet, vv, 1.0), wet, default_coef, margin)
+                # the dry cells' mobility, ring by ring from the lava's: the Newton step wets
+                # as many rings as its iterations ask, the Picard step one per solve (its
+                # corrector's unknowns reach a ring beyond; the lava's own coefficient beyond)
+                rings = PICARD_FILL_RINGS if picard else margin
+                coef = fill_dry(vc / np.where(wet, vv, 1.0), wet, default_coef, rings)
             supply = self._vent_supply(s, win, s.t, s.t + dt) / dt
             op = LubricationGrid(win, bed, coef, supply, sink)
             if picard:

@@ -1196,6 +1196,9 @@ def _picard_system(h_start, h_lag, b, c, q, sink, left, right, n_rows, n_cols, d
         i, j = left[f], right[f]
         hl = h_lag[i] if not sink[i] and h_lag[i] > 0.0 else 0.0
         hr = h_lag[j] if not sink[j] and h_lag[j] > 0.0 else 0.0
+        if hl == 0.0 and hr == 0.0:  # two dry cells: K_f = 0 (most of the window's faces)
+            kf[f] = 0.0
+            continue
         k = _face_k(hl, hr, b[i], b[j], c[i], c[j])
         kf[f] = k
         if k <= 0.0:

@@ -302,7 +302,7 @@ class StepWatch:
     last_bound: float = math.nan
     min_pair_distance: float = math.inf
     n_dt_checked: int = 0
-    step_wall: list = field(default_factory=list)
+    step_cpu: list = field(default_factory=list)  # the process's CPU time of each step (s)
     step_particles: list = field(default_factory=list)
     step_start: list = field(default_factory=list)
     step_dt: list = field(default_factory=list)
@@ -317,9 +317,9 @@ class StepWatch:
 
         def step(solver, dt_cap):
             before = watch._before(solver)
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             dt = original(solver, dt_cap)
-            watch.step_wall.append(time.perf_counter() - t0)
+            watch.step_cpu.append(time.process_time() - t0)
             watch.step_particles.append(solver.n)
             watch.step_start.append(before["t"])
             watch.step_dt.append(dt)

@@ -39,10 +39,12 @@ def test_long_run_without_drift(n_steps, integrator, report):
 
     Case check. Budget: exact to 1e-12 at every step (the watch), and at the end the emitted
     volume is a whole number of particles and the outflow is too, to 1e-9 particle. Step time:
-    the mean wall time of a step over the last 10 % of the run is less than twice that over
-    the first 10 % (after a warm-up of 1500 steps, 300 s, while the slope fills) -- a behaviour
-    check with a generous factor, not a speed assertion; the two windows' mean particle counts
-    are reported and must be within 20 % of each other (the same work per step).
+    the mean CPU time of a step (the process's, all its threads: a wall time also counts the
+    time other jobs on the machine take) over the last 10 % of the run is less than twice that
+    over the first 10 % (after a warm-up of 1500 steps, 300 s, while the slope fills) -- a
+    behaviour check with a generous factor, not a speed assertion; the two windows' mean
+    particle counts are reported and must be within 20 % of each other (the same work per
+    step).
     """
     sc = scene(
         duration=n_steps * DT,
@@ -74,14 +76,14 @@ def test_long_run_without_drift(n_steps, integrator, report):
     assert emitted == pytest.approx(round(emitted), abs=1e-9)
     assert removed == pytest.approx(round(removed), abs=1e-9)
     assert round(emitted) - round(removed) == s.n
-    wall = np.asarray(watch.step_wall[WARM_UP:])
+    cpu = np.asarray(watch.step_cpu[WARM_UP:])
     count = np.asarray(watch.step_particles[WARM_UP:])
-    k = len(wall) // 10
-    first, last = float(wall[:k].mean()), float(wall[-k:].mean())
+    k = len(cpu) // 10
+    first, last = float(cpu[:k].mean()), float(cpu[-k:].mean())
     n_first, n_last = float(count[:k].mean()), float(count[-k:].mean())
     report(
         f"{watch.summary()}; {round(emitted)} particles emitted, {round(removed)} removed, "
-        f"{s.n} active; step wall time first 10 % {first * 1e6:.0f} us ({n_first:.0f} particles), "
+        f"{s.n} active; step CPU time first 10 % {first * 1e6:.0f} us ({n_first:.0f} particles), "
         f"last 10 % {last * 1e6:.0f} us ({n_last:.0f} particles), x {last / first:.2f}"
     )
     assert abs(n_last - n_first) <= 0.2 * n_first
