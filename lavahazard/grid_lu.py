@@ -7,20 +7,22 @@ the mobility-weighted Laplacian of :func:`lavahazard.lubrication_grid.loop_free_
 Both have a symmetric pattern (a face couples its two cells both ways) and are M-matrices
 (positive diagonal, non-positive off-diagonal, column diagonally dominant: the fluxes
 conserve volume), or symmetric positive definite. Gaussian elimination of such a matrix needs no
-pivoting: its pivots stay positive and its growth is bounded (Golub and Van Loan 2013,
-sect. 3.4.10 and 4.2), so the ordering can be chosen for fill alone, before any value is seen.
+pivoting: its pivots stay positive and its growth is bounded (Golub and Van Loan 2013, on
+diagonally dominant and positive definite systems), so the order can be chosen for fill alone,
+before any value is seen.
 
 The order is a geometric nested dissection (George 1973): the cells are split by a row or
-column of cells across the longer side of their bounding box at the median (a grid line of
-cells separates a five-point graph), the two halves are ordered first and the separator last,
-recursively, down to :data:`LEAF_CELLS`. The factorisation is up-looking (Davis 2006, sect.
-4.4, generalised from Cholesky to LU with a symmetric pattern): row ``k`` of ``L`` and column
+a column of cells (a grid line of cells separates a five-point graph), the one with the fewest
+cells of those that leave at least a third of the part on either side, the two sides are
+ordered first and the separator last, recursively, down to :data:`LEAF_CELLS`. The
+factorisation is up-looking (Davis 2006, chap. 4: the elimination tree and the up-looking
+Cholesky factorisation, here an LU with a symmetric pattern): row ``k`` of ``L`` and column
 ``k`` of ``U`` share the pattern of the reach of ``k`` in the elimination tree, and each is one
 sparse triangular solve. One call does the order, the symbolic and the numeric factorisation in
 compiled code, without the GIL (the grid step factorises two systems at once on two threads).
-On the ten-day scene's systems (about 3 300 cells) a factorisation takes 2.7-2.9 ms against
-SuperLU's 4.6-4.8 ms with a minimum-degree order, for 1.6 times its fill
-(docs/performance.md, "The implicit integrator").
+On the ten-day scene's systems (about 3 100 cells) a factorisation takes two thirds of
+SuperLU's time with its minimum-degree order (2.67 against 4.00 ms), for 1.6 times its fill
+(docs/performance.md, "The grid LU").
 
 A pivot that is not positive (a matrix outside this class, or one singular in floating
 point) is reported: :func:`factor` then returns ``None`` and the caller falls back on a
@@ -91,9 +93,11 @@ def factor(cells, n_cols, data, indices, indptr):
 def nested_dissection(rows, cols, leaf=LEAF_CELLS):
     """The elimination order (old index of each position) of cells at ``rows``, ``cols``.
 
-    Each part is split at the median grid line across the longer side of its bounding box: the
-    cells before the line and those after it are ordered first (each recursively), the line's
-    own cells last. Parts of at most ``leaf`` cells keep their order.
+    Each part is split by the grid line (a row or a column of cells) with the fewest cells of
+    those that leave at least a third of the part on either side (where none does, the median
+    line across the longer side of its bounding box): the cells before the line and those after
+    it are ordered first (each recursively), the line's own cells last. Parts of at most
+    ``leaf`` cells keep their order.
     """
     m = rows.shape[0]
     idx = np.arange(m)
