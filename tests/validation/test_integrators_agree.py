@@ -69,9 +69,9 @@ def _flow(law, integrator):
 #: corrector, misses most of its time error: cut to 30 s (twice the steps) it passes
 #: (``picard@30s``).
 PICARD_SHORT = {
-    "newtonian": "runout 570 m (-12 %), Jaccard 0.79",
-    "bingham": "runout 570 m (-12 %), Jaccard 0.785",
-    "hot": "runout 520 m (-10 %), Jaccard 0.82",
+    "newtonian": "runout 570 m (-12 %), Jaccard 0.80",
+    "bingham": "runout 570 m (-12 %), Jaccard 0.79",
+    "hot": "runout 530 m (-9 %), Jaccard 0.84",
 }
 
 
