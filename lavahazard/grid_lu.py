@@ -137,10 +137,7 @@ def nested_dissection(rows, cols, leaf=LEAF_CELLS):
             span = (r1 - r0 if rows_side else c1 - c0) + 1
             if span < 3:
                 continue
-            count = np.zeros(span, dtype=np.int64)
-            for p in range(lo, hi):
-                i = idx[p]
-                count[(rows[i] if rows_side else cols[i]) - lo_v] += 1
+            count = _line_counts(idx[lo:hi], rows if rows_side else cols, lo_v, span)
             run = 0
             for v in range(span):
                 before = run
@@ -151,10 +148,7 @@ def nested_dissection(rows, cols, leaf=LEAF_CELLS):
             by_rows = (r1 - r0) >= (c1 - c0)
             lo_v = r0 if by_rows else c0
             span = (r1 - r0 if by_rows else c1 - c0) + 1
-            count = np.zeros(span, dtype=np.int64)
-            for p in range(lo, hi):
-                i = idx[p]
-                count[(rows[i] if by_rows else cols[i]) - lo_v] += 1
+            count = _line_counts(idx[lo:hi], rows if by_rows else cols, lo_v, span)
             run = 0
             for v in range(span):
                 run += count[v]
@@ -194,6 +188,15 @@ def nested_dissection(rows, cols, leaf=LEAF_CELLS):
         stack_lo[top], stack_hi[top] = lo + n_a, lo + n_a + n_b
         top += 1
     return order
+
+
+@nb.njit(**JIT)
+def _line_counts(part, lines, first, span):
+    """Cells of ``part`` on each grid line ``first .. first + span - 1`` (``lines`` per cell)."""
+    count = np.zeros(span, dtype=np.int64)
+    for i in part:
+        count[lines[i] - first] += 1
+    return count
 
 
 @nb.njit(**JIT)
