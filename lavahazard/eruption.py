@@ -542,9 +542,11 @@ class Eruption:
                 data_vars["deposit_thickness_snapshots"][:, ta.closed] = 0.0
             time = recorder.snapshot_times
         check_finite_maps(data_vars, x, y, solver.t)
-        cause = stop_cause_map(
-            solver, recorder.max_thickness, recorder.threshold, recorder.window(solver)
-        )
+
+        def draw(weights):
+            return recorder.interpolate(solver, values=weights)
+
+        cause = stop_cause_map(solver, recorder.max_thickness, recorder.threshold, draw)
         data_vars["stop_cause"] = cause
         front = front_stop(
             cause, recorder.arrival_time, x, y, self.sources(),

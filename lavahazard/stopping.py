@@ -15,8 +15,9 @@ least ``[output] thickness_threshold``) gets the cause that holds most of the la
 - ``left_the_grid``: drained or flowing nodes within two raster spacings of the raster's edge
   or of a closed exit (the sea, nodata), when lava flowed out.
 
-Each cause's share of a node is the thickness of the particles of that class there (the SPH
-interpolation of the thickness maps), against the frozen deposit split by what froze it.
+Each cause's share of a node is the thickness of the particles of that class there, drawn as
+the thickness maps are (``[output] reconstruction``), against the frozen deposit split by what
+froze it.
 
 The front is the reached nodes within two raster spacings of the largest distance from the
 sources (the vents, or an initial body's centre without vents). Its cause is the most common
@@ -46,8 +47,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from .sph.interpolation import weighted_at_nodes
 
 __all__ = [
     "REST_SPEED",
@@ -96,25 +95,7 @@ def supply_end(vents) -> float:
     return end
 
 
-def _class_thickness(solver, mask, window, shape):
-    """Thickness (m) at the nodes of the particles in ``mask``.
-
-    The SPH interpolation of the thickness maps, each particle weighted 1 or 0.
-    """
-    out = np.zeros(shape)
-    r_lo, r_hi, c_lo, c_hi = window
-    if mask.any() and r_hi > r_lo and c_hi > c_lo:
-        c = solver.cells
-        ta = solver.terrain
-        weighted_at_nodes(
-            solver.x, solver.y, solver.volume, solver.smoothing, mask.astype(np.float64),
-            c.cell_start, c.x_min, c.y_min, c.cell_size, c.n_cx, c.n_cy,
-            ta.x0, ta.y0, ta.dx, r_lo, r_hi, c_lo, c_hi, out,
-        )  # fmt: skip
-    return out
-
-
-def stop_cause_map(solver, max_thickness, threshold, window):
+def stop_cause_map(solver, max_thickness, threshold, draw):
     """The cause (a :data:`STOP_CAUSES` code) of the lava at every node, at the solver's time.
 
     Parameters
@@ -125,9 +106,11 @@ def stop_cause_map(solver, max_thickness, threshold, window):
         The run's largest lava thickness at each node (m).
     threshold : float
         Thickness (m) at which a node counts as reached.
-    window : tuple of int
-        ``r_lo, r_hi, c_lo, c_hi``, the nodes the particles reach
-        (:meth:`lavahazard.recording.GridRecorder.window`).
+    draw : callable
+        ``draw(weights)``: the thickness (m) at the nodes of the particles, each weighted by
+        ``weights`` (1 or 0 here), drawn as the thickness maps are
+        (:meth:`lavahazard.recording.GridRecorder.interpolate` with ``values``), so that a
+        class holds lava at a node exactly where the run's thickness map shows its lava.
 
     Returns
     -------
@@ -141,12 +124,16 @@ def stop_cause_map(solver, max_thickness, threshold, window):
     ponded_at_rest = ~moving & ~held_at_rest
     deposit = solver.deposit if solver.deposit is not None else np.zeros(shape)
     held = solver.held_deposit if solver.held_deposit is not None else np.zeros(shape)
+
+    def drawn(mask):
+        return draw(mask.astype(np.float64)) if mask.any() else np.zeros(shape)
+
     shares = np.stack(
         [
-            _class_thickness(solver, moving, window, shape),
+            drawn(moving),
             np.maximum(deposit - held, 0.0),
-            held + _class_thickness(solver, held_at_rest, window, shape),
-            _class_thickness(solver, ponded_at_rest, window, shape),
+            held + drawn(held_at_rest),
+            drawn(ponded_at_rest),
         ]
     )
     reached = (max_thickness >= threshold) | (deposit >= threshold)
