@@ -543,8 +543,11 @@ class Eruption:
             time = recorder.snapshot_times
         check_finite_maps(data_vars, x, y, solver.t)
 
+        # the classes' lava drawn as the thickness maps are, with the particles' kernels once
+        kernels = recorder.kernels(solver) if solver.n else None
+
         def draw(weights):
-            return recorder.interpolate(solver, values=weights)
+            return recorder.interpolate(solver, kernels=kernels, values=weights)
 
         cause = stop_cause_map(solver, recorder.max_thickness, recorder.threshold, draw)
         data_vars["stop_cause"] = cause
