@@ -281,10 +281,17 @@ def _reach(k, bp, bi, parent, flag, stack):
 @nb.njit(**JIT)
 def _factor(cells, n_cols, data, indices, indptr):
     """Order, symbolic and numeric factorisation: ``(order, lp, li, lx, ux, d, ok)``."""
-    m = cells.shape[0]
-    rows = cells // n_cols
-    cols = cells % n_cols
-    order = nested_dissection(rows, cols)
+    order = nested_dissection(cells // n_cols, cells % n_cols)
+    return _factor_in_order(order, data, indices, indptr)
+
+
+@nb.njit(**JIT)
+def _factor_in_order(order, data, indices, indptr):
+    """Symbolic and numeric factorisation in a given order: ``(order, lp, li, lx, ux, d, ok)``.
+
+    ``order`` holds the old index of each position: ``P A P^T = L U``.
+    """
+    m = order.shape[0]
     bp, bi, bx, tp, ti, tx = _permuted(order, data, indices, indptr)
     parent = _etree(bp, bi, m)
     flag = np.full(m, -1, dtype=np.int64)
