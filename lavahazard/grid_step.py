@@ -22,7 +22,7 @@ import numpy as np
 from .errors import SolverError
 from .sph.motion import separation_pushes
 from .sph.neighbours import build_cell_list
-from .sph.terrain_sampling import outside_mask
+from .sph.terrain_sampling import outside_mask, sample_elevation
 
 __all__ = ["GridStep", "GridStepResult"]
 
@@ -412,7 +412,9 @@ class GridStep:
         grid = CellGrid(ta.x0 + c0 * cell, ta.y0 + r0 * cell, cell, r1 - r0, c1 - c0)
         cx, cy = grid.centres
         xx, yy = np.meshgrid(cx, cy)
-        bed = s.terrain_at(xx.ravel(), yy.ravel())[0].reshape(xx.shape)
+        bed = sample_elevation(
+            xx.ravel(), yy.ravel(), ta.elevation, ta.x0, ta.y0, ta.dx, np.empty(xx.size)
+        ).reshape(xx.shape)
         sink = outside_mask(
             xx.ravel(), yy.ravel(), ta.closed, ta.x0, ta.y0, ta.dx,
             np.empty(xx.size, dtype=np.bool_),

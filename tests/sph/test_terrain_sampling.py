@@ -14,7 +14,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import RegularGridInterpolator
 
-from lavahazard.sph.terrain_sampling import outside_mask, sample_terrain, terrain_gradient
+from lavahazard.sph.terrain_sampling import (
+    outside_mask,
+    sample_elevation,
+    sample_terrain,
+    terrain_gradient,
+)
 
 X0, Y0, DX = 100.0, -50.0, 2.5
 N_ROWS, N_COLS = 7, 9
@@ -77,6 +82,26 @@ def test_sampling_agrees_with_scipy_bilinear(seed, points):
     py = np.array([p[1] for p in points])
     oz, _, _ = sample(px, py, z)
     np.testing.assert_allclose(oz, ref(np.column_stack([py, px])), rtol=1e-12, atol=1e-12)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.lists(st.tuples(inside_x, inside_y), min_size=1, max_size=50))
+def test_elevation_alone_agrees_with_scipy_bilinear(seed, points):
+    """``sample_elevation`` (the grid step's bed) against SciPy's bilinear interpolant, and
+    bit for bit the elevation ``sample_terrain`` gives (outside points clamped alike)."""
+    z = np.random.default_rng(seed).normal(size=(N_ROWS, N_COLS))
+    xs = X0 + np.arange(N_COLS) * DX
+    ys = Y0 + np.arange(N_ROWS) * DX
+    ref = RegularGridInterpolator((ys, xs), z, method="linear")
+    px = np.array([p[0] for p in points])
+    py = np.array([p[1] for p in points])
+    oz = sample_elevation(px, py, z, X0, Y0, DX, np.empty(px.size))
+    np.testing.assert_allclose(oz, ref(np.column_stack([py, px])), rtol=1e-12, atol=1e-12)
+    far_x, far_y = np.append(px, X0 - 10.0), np.append(py, Y0 + 99.0)
+    np.testing.assert_array_equal(
+        sample_elevation(far_x, far_y, z, X0, Y0, DX, np.empty(far_x.size)),
+        sample(far_x, far_y, z)[0],
+    )
 
 
 def test_sampling_outside_clamps_to_the_edge():
