@@ -56,8 +56,8 @@ def sample_terrain(x, y, elevation, grad_x, grad_y, x0, y0, dx, out_z, out_gx, o
 def sample_elevation(x, y, elevation, x0, y0, dx, out):
     """Bilinear elevation (m) at points ``(x, y)`` (m), written into ``out`` and returned.
 
-    The elevation :func:`sample_terrain` gives, without the gradient: a third of its work
-    (the grid step's bed under a window of 3 x 10^4 cells, 0.2 against 0.6 ms).
+    The elevation :func:`sample_terrain` gives, bit for bit, without the gradient: the grid
+    step's bed under a window of 34 200 cells in 0.18 against 0.99 ms (one measurement).
     """
     inv = 1.0 / dx
     for i in range(x.shape[0]):
