@@ -74,29 +74,20 @@ def test_sampling_at_nodes_and_raster_corners_returns_node_values():
 @settings(max_examples=50, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.lists(st.tuples(inside_x, inside_y), min_size=1, max_size=50))
 def test_sampling_agrees_with_scipy_bilinear(seed, points):
+    """Both samplers against SciPy's bilinear interpolant; ``sample_elevation`` (the grid
+    step's bed) bit for bit the elevation ``sample_terrain`` gives (outside points clamped
+    alike)."""
     z = np.random.default_rng(seed).normal(size=(N_ROWS, N_COLS))
     xs = X0 + np.arange(N_COLS) * DX
     ys = Y0 + np.arange(N_ROWS) * DX
     ref = RegularGridInterpolator((ys, xs), z, method="linear")
     px = np.array([p[0] for p in points])
     py = np.array([p[1] for p in points])
+    expected = ref(np.column_stack([py, px]))
     oz, _, _ = sample(px, py, z)
-    np.testing.assert_allclose(oz, ref(np.column_stack([py, px])), rtol=1e-12, atol=1e-12)
-
-
-@settings(max_examples=50, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.lists(st.tuples(inside_x, inside_y), min_size=1, max_size=50))
-def test_elevation_alone_agrees_with_scipy_bilinear(seed, points):
-    """``sample_elevation`` (the grid step's bed) against SciPy's bilinear interpolant, and
-    bit for bit the elevation ``sample_terrain`` gives (outside points clamped alike)."""
-    z = np.random.default_rng(seed).normal(size=(N_ROWS, N_COLS))
-    xs = X0 + np.arange(N_COLS) * DX
-    ys = Y0 + np.arange(N_ROWS) * DX
-    ref = RegularGridInterpolator((ys, xs), z, method="linear")
-    px = np.array([p[0] for p in points])
-    py = np.array([p[1] for p in points])
+    np.testing.assert_allclose(oz, expected, rtol=1e-12, atol=1e-12)
     oz = sample_elevation(px, py, z, X0, Y0, DX, np.empty(px.size))
-    np.testing.assert_allclose(oz, ref(np.column_stack([py, px])), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(oz, expected, rtol=1e-12, atol=1e-12)
     far_x, far_y = np.append(px, X0 - 10.0), np.append(py, Y0 + 99.0)
     np.testing.assert_array_equal(
         sample_elevation(far_x, far_y, z, X0, Y0, DX, np.empty(far_x.size)),
