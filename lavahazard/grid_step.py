@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SolverError
+from .lubrication_grid import ERROR_SMOOTHING_PASSES
 from .sph.motion import separation_pushes
 from .sph.neighbours import build_cell_list
 from .sph.terrain_sampling import outside_mask, sample_elevation
@@ -37,6 +38,11 @@ GRID_MIN_MARGIN = 4
 # the lava beside them: its predictor wets one ring, its corrector's mobilities reach no
 # farther (a dry cell's mobility times its zero height is zero); one more for safety.
 PICARD_FILL_RINGS = 2
+# Cells of a Picard step's window beyond the reach of the particles' kernels: the two rings its
+# solves can wet, the passes of the error estimate's filter over them, and an outermost ring
+# that holds no lava. A front advances one cell per solve whatever the step, so the window
+# need not grow with the particles' moves as the Newton step's does.
+PICARD_MARGIN = PICARD_FILL_RINGS + ERROR_SMOOTHING_PASSES + 1
 GRID_EDGE_FRACTION = 1e-6
 GRID_SUPPLY_POINTS = 256
 GRID_SUPPLY_SEED = 0
@@ -177,7 +183,10 @@ class GridStep:
         # each particle spread over its own smoothing length (at least a cell)
         rad = np.maximum(s.smoothing, cell)
         reach_l = int(math.ceil(float(rad.max(initial=cell)) / cell))
-        margin = max(self.margin, reach_l + GRID_MIN_MARGIN)
+        if picard:  # the lava's cells, the rings its two solves wet, the estimate's filter
+            margin = reach_l + PICARD_MARGIN
+        else:
+            margin = max(self.margin, reach_l + GRID_MIN_MARGIN)
         c = s.counters.extra
         rejected = False
         window_margin = None
@@ -284,7 +293,8 @@ class GridStep:
         # the separation push, at the positions the particles reach, spaced by the grid's lava
         push = self._push(s, new_x, new_y, he)
         dxp, dyp = new_x - s.x, new_y - s.y
-        # the window for the next step: wide enough for this step's moves, twice over
+        # the Newton step's window for the next step: wide enough for this step's moves, twice
+        # over (a Newton step's front goes as far as its iterations ask)
         reach = float(np.max(np.hypot(dxp, dyp), initial=0.0)) / cell
         self.margin = max(GRID_MIN_MARGIN, int(math.ceil(2.0 * reach)) + 2)
         # the Picard step's new particles follow the supply from their vent points with one
