@@ -9,6 +9,7 @@ that closes over other jitted functions: that defeats the cache (numba_celltree 
 
 import hashlib
 import os
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -64,3 +65,27 @@ def threads_for(n_items):
         yield
     finally:
         numba.set_num_threads(threads)
+
+
+def helper_thread():
+    """The process's second thread for compiled work that releases the GIL, or None.
+
+    The Picard grid step runs its loop-free volumes' factorisation and solve there beside its
+    corrector's (two 3 025-cell five-point systems: 4.5 ms together against 6.4 ms one after the
+    other; three days of the ten-day scene, 15.7 s against 19.5 s), half of the particle paths
+    (:func:`lavahazard.lubrication_grid.transport`) and half of the particles' cooling
+    (:func:`lavahazard.implicit_steps._heat`): the compiled kernels are ``nogil``, so the work
+    overlaps on two cores, with the same arithmetic as on one. None where the process may use
+    one thread only (``NUMBA_NUM_THREADS = 1``: the ensemble's single-threaded workers, whose
+    cores the other workers keep busy).
+    """
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        return None
+    # one per process: a process forked from this one has the executor but not its thread
+    pid = os.getpid()
+    if _HELPER.get("pid") != pid:
+        _HELPER.update(pid=pid, executor=ThreadPoolExecutor(1, "lavahazard-helper"))
+    return _HELPER["executor"]
+
+
+_HELPER = {}

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from ._jit import helper_thread
 from .errors import SolverError, non_finite_message
 from .grid_step import GridStep
 from .sph.motion import inertial_velocity
@@ -139,17 +140,34 @@ def _heat(s, dt, ux, uy, thickness):
         )
     from .physics.thermal import cool
 
-    args = (
-        thickness, s.temperature, dt,
-        lava.density, lava.cooling_heat_capacity, lava.ambient_temperature,
-        lava.emissivity, lava.convective_coefficient,
-        lava.ground_conductivity / lava.ground_layer,
-        s.temperature,
+    constants = (
+        lava.density, lava.cooling_heat_capacity, lava.ambient_temperature, lava.emissivity,
+        lava.convective_coefficient, lava.ground_conductivity / lava.ground_layer,
     )  # fmt: skip
+    # per particle: thickness, temperature, the output (in place), and the crust's age and speed
+    columns = [thickness, s.temperature, s.temperature]
+    crust = ()
     if fx.crust:
-        cool(*args, s.t - s.born, np.hypot(ux, uy), lava.crust_constants)
-    else:
-        cool(*args)
+        columns += [s.t - s.born, np.hypot(ux, uy)]
+        crust = (lava.crust_constants,)
+
+    def run(part):
+        th, t, out, *age_speed = (c[part] for c in columns)
+        cool(th, t, dt, *constants, out, *age_speed, *crust)
+
+    # each particle cools on its own: half of them on the helper thread, the same arithmetic
+    helper = helper_thread() if s.n >= SPLIT_COOLING else None
+    if helper is None:
+        run(slice(None))
+        return
+    half = s.n // 2
+    later = helper.submit(run, slice(half, None))
+    run(slice(0, half))
+    later.result()
+
+
+#: From this many particles :func:`_heat` cools half of them on the helper thread.
+SPLIT_COOLING = 1000
 
 
 def _freeze(s, mob, extra):

@@ -37,8 +37,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
-import os
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass
 
 import numba as nb
@@ -47,7 +46,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import grid_lu
-from ._jit import JIT
+from ._jit import JIT, helper_thread
 
 # Alexander's two-stage, L-stable, second-order SDIRK: both stages implicit, no explicit
 # evaluation of the stiff operator (whose value on freshly deposited, noisy heights is large).
@@ -804,7 +803,7 @@ def transport(
         h_end.reshape(nr, nc), g.x0, g.y0, g.dx, max_move, floor,
         MIN_SUBSTEP if min_substep is None else min_substep,
     )  # fmt: skip
-    helper = _helper_thread() if x.shape[0] >= SPLIT_PATHS else None
+    helper = helper_thread() if x.shape[0] >= SPLIT_PATHS else None
     if helper is None:
         return _moser_paths(x, y, radius, *fields)
     # every other point on the helper thread (the kernel releases the GIL): the same paths
@@ -816,7 +815,8 @@ def transport(
     return out_x, out_y
 
 
-#: From this many points :func:`transport` follows half of them on :func:`_helper_thread`.
+#: From this many points :func:`transport` follows half of them on the helper thread
+#: (:func:`lavahazard._jit.helper_thread`).
 SPLIT_PATHS = 1000
 
 
@@ -1360,7 +1360,7 @@ def loop_free_volumes(op, kf, change, dt):
     same divergence takes the heights from start to end; this one holds no loop, through
     which a linearised step's volumes can circulate (:func:`advance_picard`). One sparse LU.
     """
-    return _loop_free_beside(op, kf, dt)(change)
+    return _loop_free_beside(op, kf, dt)(change)()
 
 
 def _loop_free_solve(op, kf, cells, lu, change, dt):
@@ -1451,47 +1451,29 @@ def _csc_lu(data, indices, indptr):
     )  # fmt: skip
 
 
-def _helper_thread():
-    """The second thread of the grid step: a second factorisation, half of the particle paths.
-
-    SuperLU and the compiled kernels (``nogil``) release the GIL, so the work overlaps on two
-    cores (two 3 025-cell five-point systems: 4.5 ms together against 6.4 ms one after the
-    other; three days of the ten-day scene with both, 15.7 s against 19.5 s). None where the
-    process may use one thread only (``NUMBA_NUM_THREADS = 1``: the ensemble's single-threaded
-    workers, whose cores the other workers keep busy).
-    """
-    if nb.config.NUMBA_NUM_THREADS < 2:
-        return None
-    # one per process: a process forked from this one has the executor but not its thread
-    pid = os.getpid()
-    if _HELPER.get("pid") != pid:
-        _HELPER.update(pid=pid, executor=ThreadPoolExecutor(1, "lavahazard-grid"))
-    return _HELPER["executor"]
-
-
-_HELPER = {}
-
-
 def _loop_free_beside(op, kf, dt):
     """:func:`loop_free_volumes` of the mobilities ``kf``, for a change that comes later.
 
-    Returns ``give``: ``give(change)`` hands over each cell's change (m) and returns the face
-    volumes; before that the potential system is factorised, on :func:`_helper_thread`
-    while the caller works on where there is one. There the factors are made, used and freed
-    on that thread: SciPy's SuperLU frees its memory only on the thread that allocated it (a
-    factorisation freed on another thread keeps its ~2 MB; 1.1 GB over two days of the
-    ten-day scene). ``give(None)`` abandons it.
+    Returns ``give``: ``give(change)`` hands over each cell's change (m) and returns
+    ``collect``, whose call returns the face volumes. Before the change comes the potential
+    system is factorised, on the helper thread (:func:`lavahazard._jit.helper_thread`) while
+    the caller works on, where there is one, and the volumes are solved there while the caller
+    works on until it collects them.
+    There the factors are made, used and freed on that thread: SciPy's SuperLU frees its memory
+    only on the thread that allocated it (a factorisation freed on another thread keeps its
+    ~2 MB; 1.1 GB over two days of the ten-day scene). ``give(None)`` abandons it.
     """
     cells, *csc = _potential_system(
         kf, op.sink, op.left, op.right, *op.shape, dt * op.inv_dx2
     )  # fmt: skip
-    helper = _helper_thread() if cells.size else None
+    helper = helper_thread() if cells.size else None
     n_cols = op.shape[1]
     if helper is None:
         lu = _grid_lu(cells, n_cols, *csc) if cells.size else None
 
         def give(change):
-            return None if change is None else _loop_free_solve(op, kf, cells, lu, change, dt)
+            moved = None if change is None else _loop_free_solve(op, kf, cells, lu, change, dt)
+            return lambda: moved
 
         return give
     handed = Future()
@@ -1505,7 +1487,7 @@ def _loop_free_beside(op, kf, dt):
 
     def give(change):
         handed.set_result(change)
-        return done.result()
+        return done.result
 
     return give
 
@@ -1548,10 +1530,12 @@ def advance_picard(op, h_start, dt):
             give(None)
         raise
     supplied = np.where(keep, h_start + dt * op.q, 0.0)
-    moved = give(supplied - hc)
+    collect = give(supplied - hc)
+    # the error estimate while the helper solves for the volumes
     diff = np.where(keep, hc - hp, 0.0).reshape(op.shape)
     volume = max(float(np.sum(h_start[keep])) + dt * float(np.sum(op.q[keep])), 1e-30)
     err = _filtered_norm(diff, volume)
+    moved = collect()
     return StageResult(hc.reshape(op.shape), moved, err, 2, 3, 0.0, False, 0.0)
 
 
