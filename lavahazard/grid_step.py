@@ -38,11 +38,13 @@ GRID_MIN_MARGIN = 4
 # the lava beside them: its predictor wets one ring, its corrector's mobilities reach no
 # farther (a dry cell's mobility times its zero height is zero); one more for safety.
 PICARD_FILL_RINGS = 2
-# Cells of a Picard step's window beyond the reach of the particles' kernels: the two rings its
-# solves can wet, the passes of the error estimate's filter over them, and an outermost ring
-# that holds no lava. A front advances one cell per solve whatever the step, so the window
-# need not grow with the particles' moves as the Newton step's does.
-PICARD_MARGIN = PICARD_FILL_RINGS + ERROR_SMOOTHING_PASSES + 1
+# A Picard step's front advances one cell per solve whatever the step, so its window need not
+# grow with the particles' moves as the Newton step's does (GridStep.step): its lava ends
+# within the kernels' reach and two rings of the particles, and the particles with it, so
+# their kernels at the step's end (the thickness and velocity gathered there) reach one more
+# kernel's reach; the error estimate's filter passes spread two rings' change farther; and an
+# outermost ring holds no lava.
+PICARD_EDGE_RING = 1
 GRID_EDGE_FRACTION = 1e-6
 GRID_SUPPLY_POINTS = 256
 GRID_SUPPLY_SEED = 0
@@ -183,8 +185,11 @@ class GridStep:
         # each particle spread over its own smoothing length (at least a cell)
         rad = np.maximum(s.smoothing, cell)
         reach_l = int(math.ceil(float(rad.max(initial=cell)) / cell))
-        if picard:  # the lava's cells, the rings its two solves wet, the estimate's filter
-            margin = reach_l + PICARD_MARGIN
+        if picard:  # the particles' kernels at the step's start and end, the estimate's filter
+            margin = (
+                reach_l + PICARD_FILL_RINGS + max(reach_l, ERROR_SMOOTHING_PASSES)
+                + PICARD_EDGE_RING
+            )  # fmt: skip
         else:
             margin = max(self.margin, reach_l + GRID_MIN_MARGIN)
         c = s.counters.extra
