@@ -38,12 +38,12 @@ GRID_MIN_MARGIN = 4
 # the lava beside them: its predictor wets one ring, its corrector's mobilities reach no
 # farther (a dry cell's mobility times its zero height is zero); one more for safety.
 PICARD_FILL_RINGS = 2
-# A Picard step's front advances one cell per solve whatever the step, so its window need not
-# grow with the particles' moves as the Newton step's does (GridStep.step): its lava ends
-# within the kernels' reach and two rings of the particles, and the particles with it, so
-# their kernels at the step's end (the thickness and velocity gathered there) reach one more
-# kernel's reach; the error estimate's filter passes spread two rings' change farther; and an
-# outermost ring holds no lava.
+# The Picard step's window (GridStep.step) need not grow with the particles' moves, as the
+# Newton step's does: a front advances one cell per solve whatever the step, so the lava ends
+# within the particles' kernels' reach plus PICARD_FILL_RINGS, and the particles with it. The
+# window also holds their kernels at the step's end (the thickness and velocity gathered there
+# are normalised over the window's cells) and the error filter's spread of the change, and
+# this many outermost rings beyond, which hold no lava.
 PICARD_EDGE_RING = 1
 GRID_EDGE_FRACTION = 1e-6
 GRID_SUPPLY_POINTS = 256
