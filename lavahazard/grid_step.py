@@ -111,7 +111,8 @@ class GridStep:
     dt_next : float or None
         The controller's next trial step (s); None before the first step.
     margin : int
-        Cells of window around the lava for the next step.
+        Cells of window around the lava for the next Newton step (a Picard step's window
+        follows from its kernels' reach alone, :data:`PICARD_EDGE_RING`).
     """
 
     def __init__(self):
