@@ -34,7 +34,7 @@ Optional fields
     lava), ``lava__deposit_thickness`` only with ``solidification``.
 Recording
     The node thickness is sampled by the eruption's loop, as :func:`lavahazard.simulate`
-    samples it: every ``record_interval`` seconds, or (0, the default) whenever the fastest
+    samples it: at most ``record_interval`` seconds apart, or (0, the default) whenever the fastest
     particle may have travelled ``record_travel`` raster spacings since the last sample (half
     of one by default; 0 for every internal step), and at the end of each ``run_one_step``,
     so the arrival time is late by at most the gap between two samples.

@@ -292,8 +292,8 @@ class Eruption:
     reconstruction : {"columns", "kernel"}
         ``[output] reconstruction``.
     record_interval : float
-        ``[output] record_interval`` (s): the maps are recorded every ``record_interval``
-        seconds, or, when 0, whenever a particle may have moved ``record_travel`` raster
+        ``[output] record_interval`` (s): the maps are recorded at most ``record_interval``
+        seconds apart (:meth:`lavahazard.solver.SPHSolver.advance`'s ``record_by``), or, when 0, whenever a particle may have moved ``record_travel`` raster
         spacings since the last record (every step if that is 0); and at each output time and
         at the end of each :meth:`advance`.
     record_travel : float
@@ -439,24 +439,17 @@ class Eruption:
         for i_stop, stop in enumerate(stops):
             tol_stop = 1e-9 * max(stop, 1.0)
             while solver.t < stop - tol_stop:
-                # to the output time, or to the next record: the solver's steps in one call
-                t_end_now, tol, min_cap = stop, tol_stop, 0.0
-                if interval > 0.0 and self.last_record + interval < stop:
-                    t_end_now = self.last_record + interval
-                    tol, min_cap = 1e-12 * stop, 1e-12 * stop
+                # to the output time, or until a record is due: the solver's steps in one call
+                record_by = self.last_record + interval if interval > 0.0 else None
                 due = advance_between_records(
-                    solver, t_end_now, record_travel, tol=tol, min_cap=min_cap
+                    solver, stop, record_travel, tol=tol_stop, record_by=record_by
                 )
                 if check_interrupt is not None:
                     check_interrupt()
                 at_stop = solver.t >= stop - tol_stop
                 if at_stop:
                     solver.t = stop  # land exactly on the output time
-                if (
-                    due
-                    or at_stop
-                    or (interval > 0.0 and solver.t >= self.last_record + interval - 1e-12 * stop)
-                ):
+                if due or at_stop:
                     self.record()
                 if bar is not None:
                     bar.update(solver.t - bar.n)

@@ -81,6 +81,10 @@ class ExplicitSteps:
         )
         return self._constants
 
+    def proposed_step(self, s):
+        """None: an explicit step's length is known only once its velocities are (the step)."""
+        return None
+
     def step(self, s, dt_cap: float) -> float:
         """One Euler or Heun step of the state ``s``, at most ``dt_cap`` (s); the step taken (s)."""
         t0 = s.t

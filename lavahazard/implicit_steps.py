@@ -35,6 +35,22 @@ class ImplicitSteps:
     def __init__(self):
         self.grid = GridStep()
 
+    def proposed_step(self, s):
+        """The length (s) the next step of ``s`` tries first, or None before the controller has one.
+
+        A rejected try makes the step shorter, never longer; the driver uses it to record the
+        maps before a step that would pass the next record time rather than shorten that step
+        (:meth:`lavahazard.solver.SPHSolver.advance`).
+        """
+        if not s.n:
+            return _emission_limit(s)
+        dt = self.grid.dt_next
+        if dt is None:
+            return None
+        dt = max(dt, s.dt_floor)
+        max_dt = s.numerics.max_dt
+        return dt if max_dt is None else min(dt, max_dt)
+
     def step(self, s, dt_cap: float) -> float:
         """Advance the solver ``s`` by one implicit step no longer than ``dt_cap`` (s).
 

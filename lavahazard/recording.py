@@ -8,7 +8,8 @@ columns cover only (:func:`raster_kernels`, ``[output] reconstruction``; the ker
 to the nodes of its support, whenever the driver records: by default
 (``[output] record_interval = 0``) whenever a particle may have moved ``record_travel``
 raster spacings (half of one) since the last record, every step with ``record_travel = 0``,
-else at least every ``record_interval`` seconds; and always at each snapshot time and at
+else at most ``record_interval`` seconds apart (an implicit step that would pass the next
+record time is taken after a record at its start, not shortened to land on it); and always at each snapshot time and at
 the end. The arrival time of a node is the first recorded time its thickness reaches the
 threshold, so it is late by at most the gap between that record and the one before:
 :attr:`GridRecorder.arrival_resolution` is the largest such gap of any node, the accuracy of
@@ -151,18 +152,22 @@ def raster_kernels(solver, terrain, reconstruction="columns", kappa=None, shape=
     return RasterKernels(weight, support, POLY6, cover, (r_lo, c_lo))
 
 
-def advance_between_records(solver, t_end, travel, *, tol=0.0, min_cap=0.0):
+def advance_between_records(solver, t_end, travel, *, tol=0.0, min_cap=0.0, record_by=None):
     """Advance ``solver`` towards ``t_end`` (s) until a record is due; return whether it is.
 
     A record is due once a particle may have moved ``travel`` (m) since the last one
     (``solver.travelled``, which the caller resets when it records); with ``travel = 0``
-    after every step; with ``travel = inf`` never (a caller that records on time). ``tol``
-    and ``min_cap`` are :meth:`lavahazard.solver.SPHSolver.advance`'s.
+    after every step; with ``travel = inf`` never (a caller that records on time); and, with
+    ``record_by`` (s), at a state no later than that time. ``tol``, ``min_cap`` and
+    ``record_by`` are :meth:`lavahazard.solver.SPHSolver.advance`'s.
     """
     if travel > 0.0:
-        solver.advance(t_end, tol=tol, min_cap=min_cap, max_steps=CHUNK_STEPS, max_travel=travel)
-        return solver.travelled >= travel
-    solver.advance(t_end, tol=tol, min_cap=min_cap, max_steps=1)
+        on_time = solver.advance(
+            t_end, tol=tol, min_cap=min_cap, max_steps=CHUNK_STEPS, max_travel=travel,
+            record_by=record_by,
+        )  # fmt: skip
+        return on_time or solver.travelled >= travel
+    solver.advance(t_end, tol=tol, min_cap=min_cap, max_steps=1, record_by=record_by)
     return True
 
 

@@ -872,8 +872,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
             default=0.0,
             unit="s",
             lo=0.0,
-            doc="Time between updates of the hazard maps; 0 updates them as the lava moves "
-            "(see record_travel), otherwise at least duration / 1e6.",
+            doc="Longest time between updates of the hazard maps, at least duration / 1e6; 0 "
+            "updates them as the lava moves (see record_travel). The implicit integrator "
+            "updates them at the start of a step that would pass the next update time rather "
+            "than shorten that step.",
         ),
         "record_travel": Key(
             "float",

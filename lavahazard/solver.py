@@ -96,6 +96,11 @@ MIN_SEPARATION = 0.6
 MIN_SEPARATION_GRID_IMPLICIT = 0.9
 
 
+#: A record time counts as reached within this share of the stretch's end time (s per s): the
+#: round-off of a sum of steps, not a time a user would see.
+RECORD_TOLERANCE = 1e-12
+
+
 def default_min_separation(integrator: str) -> float:
     """The separation push (local spacings) a scenario gets when it does not set one."""
     if integrator == "implicit":
@@ -432,7 +437,8 @@ class SPHSolver:
         return dt
 
     def advance(self, t_end: float, *, tol: float = 0.0, min_cap: float = 0.0,
-                max_steps: int = 1 << 62, max_travel: float = math.inf) -> None:  # fmt: skip
+                max_steps: int = 1 << 62, max_travel: float = math.inf,
+                record_by: float | None = None) -> bool:  # fmt: skip
         """Step until ``t_end`` (s), within ``tol`` (s), ``max_steps`` steps at most.
 
         Each step is capped at ``max(t_end - t, min_cap)``; the run also stops when nothing is
@@ -441,21 +447,35 @@ class SPHSolver:
         ``max_travel``. The explicit integrators take these steps in one compiled loop
         (:func:`lavahazard.sph.explicit.advance`); the implicit one step by step.
         :meth:`prepare` must have been called at the current positions.
+
+        ``record_by`` (s), the time by which the caller must record the state: the call
+        returns True once a record is due, at a state no later than ``record_by``. A step whose
+        length is known before it is taken (the implicit integrator's,
+        ``steps.proposed_step``) and would pass ``record_by`` is left for the next call, so
+        that the record falls on the step end before it rather than the step being shortened
+        to land on ``record_by``; the first step of a call that would pass it, and a step of
+        unknown length (the explicit integrators', a fraction of a second), end on it.
         """
+        if record_by is not None and record_by >= t_end:
+            record_by = None
         if self.numerics.integrator == "implicit":
-            self.advance_by_steps(
-                t_end, tol=tol, min_cap=min_cap, max_steps=max_steps, max_travel=max_travel
-            )
-            return
+            return self.advance_by_steps(
+                t_end, tol=tol, min_cap=min_cap, max_steps=max_steps, max_travel=max_travel,
+                record_by=record_by,
+            )  # fmt: skip
         t_wall = _time.perf_counter()
+        if record_by is not None:  # the compiled loop ends on the record time
+            t_end, tol = record_by, RECORD_TOLERANCE * t_end
+            min_cap = tol
         with threads_for(self.n):
             self.steps.advance(self, t_end, tol, min_cap, max_steps, max_travel)
         self.counters.wall_time_s += _time.perf_counter() - t_wall
+        return record_by is not None and self.t >= t_end - tol
 
     def advance_by_steps(
         self, t_end: float, *, tol: float = 0.0, min_cap: float = 0.0, max_steps: int = 1 << 62,
-        max_travel: float = math.inf,
-    ) -> None:  # fmt: skip
+        max_travel: float = math.inf, record_by: float | None = None,
+    ) -> bool:  # fmt: skip
         """:meth:`advance`, one :meth:`step` at a time (the implicit integrator's way).
 
         The explicit integrators give the same steps either way; tests that check the state
@@ -468,8 +488,18 @@ class SPHSolver:
             and self.travelled < max_travel
             and not self.stopped()
         ):
-            self.step(max(t_end - self.t, min_cap))
+            cap = max(t_end - self.t, min_cap)
+            if record_by is not None:
+                tol_record = RECORD_TOLERANCE * t_end
+                if self.t >= record_by - tol_record:
+                    return True
+                proposed = self.steps.proposed_step(self)
+                if taken and proposed is not None and self.t + proposed > record_by:
+                    return True  # record here, before the step that would pass record_by
+                cap = min(cap, max(record_by - self.t, tol_record))
+            self.step(cap)
             taken += 1
+        return record_by is not None and self.t >= record_by - RECORD_TOLERANCE * t_end
 
     def stop_reason(self) -> str | None:
         """Why the run can end early, or None.

@@ -138,6 +138,25 @@ def _nodes(solver):
     return np.meshgrid(ta.x0 + ta.dx * np.arange(n_cols), ta.y0 + ta.dx * np.arange(n_rows))
 
 
+@pytest.mark.parametrize("step", ["newton", "picard"])
+def test_implicit_steps_are_not_cut_to_the_record_times(step):
+    """Maps every 60 s of a flow whose implicit steps are 2-51 s: the records fall on the step
+    ends before the steps that would pass their times, at most 60 s apart, and the run takes
+    the steps it takes with records only at its snapshot and end (shortening each step that
+    reached a record time took 4-5 steps more here: 23 against 19, 32 against 27)."""
+
+    def run(interval):
+        sc = _scenario("implicit", 0.0).with_overrides(
+            [f'numerics.implicit_step="{step}"', f"output.record_interval={interval}"]
+        )
+        return lh.simulate(sc)
+
+    on_time, free = run(60.0), run(600.0)
+    assert on_time.attrs["n_records"] >= 600.0 / 60.0
+    assert 0.0 < on_time.attrs["arrival_time_resolution_s"] <= 60.0 + 1e-9
+    assert on_time.attrs["n_steps"] <= free.attrs["n_steps"] + 1
+
+
 def test_the_columns_end_at_the_columns_and_keep_the_volume():
     """The columns' map holds the particles' volume to rounding, is empty beyond ``0.9
     sqrt(V/h)`` (or a raster cell) of every particle, where the whole kernels still put lava,
