@@ -293,9 +293,10 @@ class Eruption:
         ``[output] reconstruction``.
     record_interval : float
         ``[output] record_interval`` (s): the maps are recorded at most ``record_interval``
-        seconds apart (:meth:`lavahazard.solver.SPHSolver.advance`'s ``record_by``), or, when 0, whenever a particle may have moved ``record_travel`` raster
-        spacings since the last record (every step if that is 0); and at each output time and
-        at the end of each :meth:`advance`.
+        seconds apart (the ``record_by`` of :meth:`lavahazard.solver.SPHSolver.advance`),
+        or, when 0, whenever a particle may have moved ``record_travel`` raster spacings
+        since the last record (every step if that is 0); and at each output time and at the
+        end of each :meth:`advance`.
     record_travel : float
         ``[output] record_travel`` (raster spacings).
     crs : str, optional

@@ -9,11 +9,11 @@ to the nodes of its support, whenever the driver records: by default
 (``[output] record_interval = 0``) whenever a particle may have moved ``record_travel``
 raster spacings (half of one) since the last record, every step with ``record_travel = 0``,
 else at most ``record_interval`` seconds apart (an implicit step that would pass the next
-record time is taken after a record at its start, not shortened to land on it); and always at each snapshot time and at
-the end. The arrival time of a node is the first recorded time its thickness reaches the
-threshold, so it is late by at most the gap between that record and the one before:
-:attr:`GridRecorder.arrival_resolution` is the largest such gap of any node, the accuracy of
-the arrival-time map (a front moving at ``u`` crosses half a raster cell in it).
+record time is taken after a record at its start, not shortened to land on it); and always
+at each snapshot time and at the end. The arrival time of a node is the first recorded time
+its thickness reaches the threshold, so it is late by at most the gap between that record and
+the one before: :attr:`GridRecorder.arrival_resolution` is the largest such gap of any node,
+the accuracy of the arrival-time map (a front moving at ``u`` crosses half a raster cell in it).
 """
 
 from __future__ import annotations
