@@ -119,6 +119,13 @@ class GridStep:
         self.dt_next = None
         self.margin = GRID_MIN_MARGIN
 
+    def proposed_step(self, s):
+        """The length (s) the next step of ``s`` tries first, or None before the first step.
+
+        A rejected try makes the step shorter, never longer.
+        """
+        return None if self.dt_next is None else _first_try(s, self.dt_next)
+
     def step(self, s, dt_cap: float) -> GridStepResult:
         """The implicit step with the heights solved on a background grid.
 
@@ -176,9 +183,7 @@ class GridStep:
             trusted = float(np.min(s.smoothing**2 / np.where(diff_ref > 0.0, diff_ref, np.inf)))
         first = GRID_FIRST_STEP * explicit if math.isfinite(explicit) else dt_cap
         dt_trial = self.dt_next or first
-        # no trial below the floor: a step the controller finds accurate there is taken at
-        # the floor, one it does not is the collapse reported below
-        dt = min(dt_cap, max(dt_trial, s.dt_floor))
+        dt = min(dt_cap, _first_try(s, dt_trial))
         cell = nm.particle_spacing
         # each particle's mobility coefficient c = M / h^2 (K = c h^3), volume-weighted per cell
         coef_p = mob / s.thickness**2
@@ -492,6 +497,17 @@ class GridStep:
         # the particles left after freezing, spread as the step's deposit spread them
         rad = np.maximum(s.smoothing, op.grid.dx)
         return place_new_particles(op, erupted, h_end, s.x, s.y, rad, s.volume, n, s.emitter.rng)
+
+
+def _first_try(s, dt_trial):
+    """The first try (s) of a step whose controller proposes ``dt_trial`` (s).
+
+    No try below the floor: a step the controller finds accurate there is taken at the floor,
+    one it does not is the collapse :meth:`GridStep.step` reports; none above ``max_dt``.
+    """
+    dt = max(dt_trial, s.dt_floor)
+    max_dt = s.numerics.max_dt
+    return dt if max_dt is None else min(dt, max_dt)
 
 
 def _count(cnt, dt, dt_cap, explicit):

@@ -44,12 +44,7 @@ class ImplicitSteps:
         """
         if not s.n:
             return _emission_limit(s)
-        dt = self.grid.dt_next
-        if dt is None:
-            return None
-        dt = max(dt, s.dt_floor)
-        max_dt = s.numerics.max_dt
-        return dt if max_dt is None else min(dt, max_dt)
+        return self.grid.proposed_step(s)
 
     def step(self, s, dt_cap: float) -> float:
         """Advance the solver ``s`` by one implicit step no longer than ``dt_cap`` (s).

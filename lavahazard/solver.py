@@ -482,6 +482,7 @@ class SPHSolver:
         after every step (``tests/stability``) run them so.
         """
         taken = 0
+        tol_record = RECORD_TOLERANCE * t_end
         while (
             self.t < t_end - tol
             and taken < max_steps
@@ -490,7 +491,6 @@ class SPHSolver:
         ):
             cap = max(t_end - self.t, min_cap)
             if record_by is not None:
-                tol_record = RECORD_TOLERANCE * t_end
                 if self.t >= record_by - tol_record:
                     return True
                 proposed = self.steps.proposed_step(self)
@@ -499,7 +499,7 @@ class SPHSolver:
                 cap = min(cap, max(record_by - self.t, tol_record))
             self.step(cap)
             taken += 1
-        return record_by is not None and self.t >= record_by - RECORD_TOLERANCE * t_end
+        return record_by is not None and self.t >= record_by - tol_record
 
     def stop_reason(self) -> str | None:
         """Why the run can end early, or None.
