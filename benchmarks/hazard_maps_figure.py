@@ -55,7 +55,7 @@ def draw(path, out, horizon=None, extent=None, time_unit="h", contour=200.0):
         (p, f"inundation probability ({members} members)", "magma_r", "probability", None),
         (arr, f"probability of arrival within {_amount(horizons[k] / scale, unit)}", "magma_r",
          "probability", None),
-        (median, "median arrival time, among members that arrived", "viridis",
+        (median, "median arrival time (members that arrived)", "viridis",
          f"{unit} after onset", None),
         (thick, "mean of the members' maximum thickness", "cividis_r", "m",
          mcolors.LogNorm(vmin=1e-3, vmax=max(float(np.nanmax(thick.values)), 1e-2))),
