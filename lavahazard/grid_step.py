@@ -473,9 +473,9 @@ class GridStep:
         travels for the rest of it), gathered over one cell. That placement piles lava on a
         vent on flat ground (``docs/validation.md``, "The lava at the vent"), but the Picard
         step's runouts on slopes rest on it: placed where its solve carried the lava, the
-        default scene's hour ran 550 m instead of 570 m (explicit Euler 650 m; Jaccard 0.75
-        instead of 0.79; with steps of 30 s, 0.83 instead of 0.87), and lava with cooling ran
-        540 m against Euler's 650 m (``tests/validation/test_implicit.py``).
+        default scene's hour at 5 m particles runs 550 m instead of 590 m (explicit Euler
+        650 m; Jaccard 0.75 instead of 0.82), and lava with cooling 560 m instead of 590 m
+        against Euler's 660 m (``tests/validation/test_implicit.py``).
         """
         op, moved, h_start, h_end, dt, follow = supply
         if follow is not None:

@@ -154,8 +154,8 @@ PICARD_NEW_PARTICLES = (
     "displacement there (GridStep.new_particles), and a flow diverging from a vent has little "
     "mean velocity over the vent's own cells; put where its solve carried the lava, as the "
     "Newton step's are, they hold -6 to -3 % at 2 to 8 m, but the default scene's hour then "
-    "runs 550 m instead of 570 m (explicit Euler 650 m) and lava with cooling 540 m against "
-    "Euler's 650 m"
+    "runs 550 m instead of 590 m (explicit Euler 650 m) and lava with cooling 560 m instead of "
+    "590 m against Euler's 660 m"
 )
 #: Seeds of the vents' particle placement the vent checks average over: the lava near a vent
 #: is a few particles' worth, and two seeds of one grid step differ by up to 14 % at 4 m.
