@@ -20,6 +20,14 @@ solution is that thick (:func:`constant_volume_threshold_radius`,
 :func:`constant_flux_threshold_radius`). Down a slope the front is where the thickness comes
 down through a level (:func:`level_crossing`).
 
+A steady source on an inclined plane (Smith 1973): far enough downslope that the slope's
+along-flow pull dominates, ``A d(h^3)/dx = B d/dy(h^3 dh/dy)`` with ``A = rho g sin(a) / (3 mu)``,
+``B = rho g cos(a) / (3 mu)``, whose similarity solution is the parabola
+``h = H(x) (1 - y^2 / b(x)^2)``, ``H^3 b = 35 Q / (32 A)`` (the flux) and
+``b^(7/3) = (14/3) (B / A) (35 Q / (32 A))^(1/3) x``: the stream widens as ``x^(3/7)`` and thins as
+``x^(-1/7)`` (:func:`smith_source_half_width`, :func:`smith_source_profile`). Its half-width is
+measured by the thickness-weighted second moment across the stream, ``b = sqrt(5 <y^2>)``.
+
 A similarity solution is what the thin-layer equation tends to, not what it gives from a
 given start (a cylinder, a vent of finite radius, a box). :func:`thin_layer_1d` solves the same
 equation in 1-D (axisymmetric, or across a slope) by finite volumes on a fine grid, from that
@@ -30,6 +38,8 @@ References
 Huppert, H. E. (1982). The propagation of two-dimensional and axisymmetric viscous
 gravity currents over a rigid horizontal surface. J. Fluid Mech. 121, 43-58.
 https://doi.org/10.1017/S0022112082001797
+Smith, P. C. (1973). A similarity solution for slow viscous flow down an inclined plane.
+J. Fluid Mech. 58, 275-288. https://doi.org/10.1017/S0022112073002594
 """
 
 from __future__ import annotations
@@ -49,6 +59,8 @@ __all__ = [
     "moment_front",
     "threshold_front",
     "level_crossing",
+    "smith_source_half_width",
+    "smith_source_profile",
     "thin_layer_1d",
     "r_cells",
     "CONSTANT_VOLUME_MOMENT",
@@ -121,6 +133,43 @@ def constant_flux_front(t, rate, viscosity, density=2500.0, gravity=9.81, zeta_n
     """
     beta = gravity * density / (3.0 * viscosity)
     return zeta_n * (beta * rate**3) ** 0.125 * np.sqrt(np.asarray(t, dtype=float))
+
+
+def smith_source_half_width(x, rate, viscosity, slope_deg, density=2500.0, gravity=9.81):
+    """Half-width (m) of a steady viscous stream ``x`` metres down an inclined plane from its vent.
+
+    Smith (1973): ``b = [(14/3) cot(a) (35 Q / (32 A))^(1/3) x]^(3/7)``,
+    ``A = rho g sin(a) / (3 mu)``.
+
+    Parameters
+    ----------
+    x : float or array_like
+        Distance down the slope from the source (m), ``>= 0``.
+    rate : float
+        The source's volume flux ``Q`` (m3 s-1).
+    viscosity : float
+        Dynamic viscosity ``mu`` (Pa s).
+    slope_deg : float
+        The plane's slope ``a`` (degrees), in (0, 90).
+    density, gravity : float
+        ``rho`` (kg m-3) and ``g`` (m s-2).
+    """
+    a = math.radians(slope_deg)
+    along = density * gravity * math.sin(a) / (3.0 * viscosity)
+    coef = (14.0 / 3.0) / math.tan(a) * (35.0 * rate / (32.0 * along)) ** (1.0 / 3.0)
+    return (coef * np.asarray(x, dtype=float)) ** (3.0 / 7.0)
+
+
+def smith_source_profile(x, y, rate, viscosity, slope_deg, density=2500.0, gravity=9.81):
+    """Thickness (m) of Smith's (1973) steady stream at ``x`` down the slope, ``y`` across it (m).
+
+    ``h = H (1 - y^2 / b^2)`` within the half-width ``b`` (:func:`smith_source_half_width`),
+    0 beyond, with ``H = (35 Q / (32 A b))^(1/3)``; parameters as there.
+    """
+    b = smith_source_half_width(x, rate, viscosity, slope_deg, density, gravity)
+    along = density * gravity * math.sin(math.radians(slope_deg)) / (3.0 * viscosity)
+    crest = (35.0 * rate / (32.0 * along * b)) ** (1.0 / 3.0)
+    return np.where(np.abs(y) < b, crest * (1.0 - (np.asarray(y) / b) ** 2), 0.0)
 
 
 def constant_volume_threshold_radius(threshold, t, volume, viscosity, density=2500.0,

@@ -46,3 +46,34 @@ def test_level_crossing_of_a_linear_ramp():
     # h = 1 - x on [0, 1]: it crosses 0.25 at x = 0.75 exactly (linear interpolation is exact)
     x = np.linspace(0.0, 1.0, 11)
     assert an.level_crossing(x, 1.0 - x, 0.25) == pytest.approx(0.75, abs=1e-12)
+
+
+def test_smith_source_profile_solves_the_steady_thin_film_equation_and_carries_the_flux():
+    """Smith (1973): the parabola carries the source's flux across every section,
+    ``int A h^3 dy = Q`` (quadrature), and satisfies ``A d(h^3)/dx = B d/dy(h^3 dh/dy)`` inside
+    the stream (centred finite differences, relative to the terms' size)."""
+    q, mu, slope = 5.0, 1000.0, 5.0
+    a = np.radians(slope)
+    along, across = 2500.0 * 9.81 * np.sin(a) / 3000.0, 2500.0 * 9.81 * np.cos(a) / 3000.0
+    y = np.linspace(-200.0, 200.0, 40_001)
+    for x in (300.0, 1000.0):
+        h = an.smith_source_profile(x, y, q, mu, slope)
+        assert along * np.trapezoid(h**3, y) == pytest.approx(q, rel=1e-6)
+    dx, dy = 0.01, 0.01
+    x0 = 600.0
+    b = float(an.smith_source_half_width(x0, q, mu, slope))
+    for y0 in (0.0, 0.3 * b, 0.7 * b):
+
+        def h(xx, yy):
+            return an.smith_source_profile(xx, yy, q, mu, slope)
+
+        lhs = along * (h(x0 + dx, y0) ** 3 - h(x0 - dx, y0) ** 3) / (2 * dx)
+        flux_y = [
+            across * h(x0, yy) ** 3 * (h(x0, yy + dy / 2) - h(x0, yy - dy / 2)) / dy
+            for yy in (y0 - dy / 2, y0 + dy / 2)
+        ]
+        rhs = (flux_y[1] - flux_y[0]) / dy
+        assert lhs == pytest.approx(rhs, rel=1e-3, abs=1e-9)
+    # widens as x^(3/7)
+    w = an.smith_source_half_width(np.array([100.0, 12800.0]), q, mu, slope)
+    assert w[1] / w[0] == pytest.approx(128.0 ** (3.0 / 7.0), rel=1e-12)
