@@ -12,8 +12,8 @@ Measured (seed 1; ``python benchmarks/smith_source.py``): the Picard step 0.961 
 0.974), the Newton step 0.954; explicit Euler 0.822 (seed 2: 0.829), Heun 0.815, Euler with
 ``c_diff`` 0.025 and ``cfl`` 0.1 0.791, so its deficit is not its time step; at 5 m particles
 Euler 0.889 and the Picard step 1.003. The explicit integrators' stream is too narrow: a strict
-xfail. It is why the implicit footprints of the whole-eruption scenes come out wider than
-explicit Euler's (``docs/validation.md``, "The lateral spread of a stream").
+xfail. The implicit footprints of the whole-eruption scenes come out wider than explicit
+Euler's as this stream does (``docs/validation.md``, "The lateral spread of a stream").
 
 References
 ----------
