@@ -153,6 +153,11 @@ def smith_source_half_width(x, rate, viscosity, slope_deg, density=2500.0, gravi
         The plane's slope ``a`` (degrees), in (0, 90).
     density, gravity : float
         ``rho`` (kg m-3) and ``g`` (m s-2).
+
+    Returns
+    -------
+    ndarray of float
+        ``b`` (m), the shape of ``x``.
     """
     a = math.radians(slope_deg)
     along = density * gravity * math.sin(a) / (3.0 * viscosity)
@@ -164,7 +169,8 @@ def smith_source_profile(x, y, rate, viscosity, slope_deg, density=2500.0, gravi
     """Thickness (m) of Smith's (1973) steady stream at ``x`` down the slope, ``y`` across it (m).
 
     ``h = H (1 - y^2 / b^2)`` within the half-width ``b`` (:func:`smith_source_half_width`),
-    0 beyond, with ``H = (35 Q / (32 A b))^(1/3)``; parameters as there.
+    0 beyond, with ``H = (35 Q / (32 A b))^(1/3)``; parameters as there, ``y`` (m) an array or
+    a float broadcast against ``x``. Returns the thickness (m), the broadcast shape.
     """
     b = smith_source_half_width(x, rate, viscosity, slope_deg, density, gravity)
     along = density * gravity * math.sin(math.radians(slope_deg)) / (3.0 * viscosity)
