@@ -14,6 +14,8 @@ What it rests on, measured on this scene with ``python benchmarks/integrator_agr
 
 - explicit Euler is converged in time: with a quarter of its step (``c_diff`` 0.0625, ``cfl``
   0.1) the runouts are the same and the footprints' Jaccard against the shipped step 0.96-0.98;
+  not in space: its steady stream down a slope is 18 % narrower than Smith's (1973) similarity
+  solution at 10 m particles, the implicit steps' within 5 % (``test_smith_source.py``);
 - two seeds of one integrator differ by a Jaccard of 0.97-0.98 (Euler), 0.96-0.97 (Newton),
   0.92-0.95 (Picard);
 - what stays between the integrators when the implicit steps are cut to 10 s is the grid's own
