@@ -159,9 +159,9 @@ def smith_source_half_width(x, rate, viscosity, slope_deg, density=2500.0, gravi
     ndarray of float
         ``b`` (m), the shape of ``x``.
     """
-    a = math.radians(slope_deg)
-    along = density * gravity * math.sin(a) / (3.0 * viscosity)
-    coef = (14.0 / 3.0) / math.tan(a) * (35.0 * rate / (32.0 * along)) ** (1.0 / 3.0)
+    along = _smith_along(viscosity, slope_deg, density, gravity)
+    cot = 1.0 / math.tan(math.radians(slope_deg))
+    coef = (14.0 / 3.0) * cot * (35.0 * rate / (32.0 * along)) ** (1.0 / 3.0)
     return (coef * np.asarray(x, dtype=float)) ** (3.0 / 7.0)
 
 
@@ -173,9 +173,14 @@ def smith_source_profile(x, y, rate, viscosity, slope_deg, density=2500.0, gravi
     a float broadcast against ``x``. Returns the thickness (m), the broadcast shape.
     """
     b = smith_source_half_width(x, rate, viscosity, slope_deg, density, gravity)
-    along = density * gravity * math.sin(math.radians(slope_deg)) / (3.0 * viscosity)
+    along = _smith_along(viscosity, slope_deg, density, gravity)
     crest = (35.0 * rate / (32.0 * along * b)) ** (1.0 / 3.0)
     return np.where(np.abs(y) < b, crest * (1.0 - (np.asarray(y) / b) ** 2), 0.0)
+
+
+def _smith_along(viscosity, slope_deg, density, gravity):
+    """``A = rho g sin(a) / (3 mu)`` (m-1 s-1): the flux per ``h^3`` down the slope."""
+    return density * gravity * math.sin(math.radians(slope_deg)) / (3.0 * viscosity)
 
 
 def constant_volume_threshold_radius(threshold, t, volume, viscosity, density=2500.0,

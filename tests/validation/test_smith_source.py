@@ -23,7 +23,6 @@ J. Fluid Mech. 58, 275-288. https://doi.org/10.1017/S0022112073002594
 
 from __future__ import annotations
 
-import functools
 import json
 import sys
 from pathlib import Path
@@ -31,20 +30,9 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-from smith_source import half_width_ratio  # noqa: E402
+from smith_source import STEPS, half_width_ratio  # noqa: E402
 
 RTOL = 0.10
-
-INTEGRATORS = {
-    "picard": ["numerics.integrator=implicit", "numerics.implicit_step=picard"],
-    "newton": ["numerics.integrator=implicit", "numerics.implicit_step=newton"],
-    "euler": ["numerics.integrator=euler"],
-}
-
-
-@functools.cache
-def _ratio(integrator):
-    return half_width_ratio(INTEGRATORS[integrator])
 
 
 @pytest.mark.parametrize(
@@ -64,5 +52,5 @@ def _ratio(integrator):
 )  # fmt: skip
 def test_a_steady_stream_widens_as_smiths(integrator):
     """The stream's mean half-width 500-1 000 m below the vent within 10 % of Smith's."""
-    ratio, widths = _ratio(integrator)
+    ratio, widths = half_width_ratio(STEPS[integrator])
     assert ratio == pytest.approx(1.0, abs=RTOL), json.dumps(widths)
