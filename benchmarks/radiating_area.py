@@ -47,8 +47,8 @@ def measure(integrator, hours, seed):
 
     def reading_step(self, s, dt_cap):  # the heat law's thickness of each implicit step
         res = step(self, s, dt_cap)
-        seen["grid"] = float(np.sum(s.volume / res.thickness) / np.sum(s.volume))
-        seen["sph"] = float(np.sum(s.volume / s.thickness) / np.sum(s.volume))
+        seen["grid"] = _mean_inverse(s.volume, res.thickness)
+        seen["sph"] = _mean_inverse(s.volume, s.thickness)
         return res
 
     rows = []
@@ -58,7 +58,7 @@ def measure(integrator, hours, seed):
         if solver.t < 3600.0 * (len(rows) + 1) - 1e-6 or not solver.n:
             return
         v = solver.volume
-        sph = float(np.sum(v / solver.thickness) / np.sum(v))
+        sph = _mean_inverse(v, solver.thickness)
         rows.append({
             "integrator": integrator, "hour": len(rows) + 1, "t_s": solver.t, "seed": seed,
             "active_m3": float(v.sum()), "solidified_m3": float(solver.solidified_volume),
@@ -72,6 +72,11 @@ def measure(integrator, hours, seed):
     finally:
         grid_step.GridStep.step = step
     return rows
+
+
+def _mean_inverse(volume, thickness):
+    """``sum V / h`` over ``sum V`` (m-1): the radiating area per cubic metre."""
+    return float(np.sum(volume / thickness) / np.sum(volume))
 
 
 def _scenario(integrator, hours, seed):
